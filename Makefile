@@ -1,0 +1,32 @@
+# The README quickstart: `make demo` (set up and run the main job), `make test` (set up and test).
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: setup demo test lint bench clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+setup: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/codesign demo --out out/demo
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check codesign tests benchmarks
+	$(BIN)/ruff format --check codesign tests benchmarks
+	$(BIN)/mypy codesign
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/env_steps.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

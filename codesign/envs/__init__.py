@@ -1,0 +1,23 @@
+"""codesign environments, registered with Gymnasium under the ``codesign/`` namespace.
+
+Registration uses string entry points, so ``import codesign`` imports neither pymunk nor
+pybullet; ``gymnasium.make("codesign/VPush-v0")`` imports the one it needs.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+__all__ = ["ENV_IDS"]
+
+# (id, entry point, max_episode_steps). The time limit lives here, never in `step`.
+_REGISTRY: tuple[tuple[str, str, int], ...] = (
+    ("codesign/Catch-v0", "codesign.envs.catch:Catch", 300),
+    ("codesign/VPush-v0", "codesign.envs.vpush:VPush", 400),
+)
+
+ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _, _ in _REGISTRY)
+
+for _env_id, _entry_point, _max_steps in _REGISTRY:
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)

@@ -1,0 +1,12 @@
+"""Shared test configuration: keep Jupyter/Ray/IPython out of the home folder."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+_TMP = tempfile.mkdtemp(prefix="codesign-tests-")
+for _var in ("IPYTHONDIR", "JUPYTER_RUNTIME_DIR", "JUPYTER_DATA_DIR", "MPLCONFIGDIR"):
+    os.environ.setdefault(_var, os.path.join(_TMP, _var.lower()))
+os.environ.setdefault("RAY_AUTH_MODE", "disabled")
+os.environ.setdefault("MPLBACKEND", "Agg")
