@@ -3,3 +3,7 @@
 No simulator is imported here: the environments call these functions with tool geometry
 and object pose, and the energy-margin estimator takes the simulator as a callback.
 """
+
+from codesign.robustness.partial_caging import partial_caging_score
+
+__all__ = ["partial_caging_score"]
