@@ -13,7 +13,7 @@ __all__ = ["ENV_IDS"]
 # (id, entry point, max_episode_steps). The time limit lives here, never in `step`.
 _REGISTRY: tuple[tuple[str, str, int], ...] = (
     ("codesign/Catch-v0", "codesign.envs.catch:Catch", 300),
-    ("codesign/VPush-v0", "codesign.envs.vpush:VPush", 400),
+    ("codesign/VPush-v0", "codesign.envs.vpush:VPush", 480),
 )
 
 ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _, _ in _REGISTRY)
