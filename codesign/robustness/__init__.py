@@ -4,6 +4,7 @@ No simulator is imported here: the environments call these functions with tool g
 and object pose, and the energy-margin estimator takes the simulator as a callback.
 """
 
+from codesign.robustness.energy_bounded import energy_bounded_score
 from codesign.robustness.partial_caging import partial_caging_score
 
-__all__ = ["partial_caging_score"]
+__all__ = ["energy_bounded_score", "partial_caging_score"]
