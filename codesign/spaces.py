@@ -164,7 +164,7 @@ class DesignSpace:
         return hash(repr(self.to_dict()))
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description (constraints by name: their functions live in code)."""
+        """JSON-ready (constraints by name; their functions live in code)."""
         return {
             "parameters": [
                 {
@@ -255,7 +255,7 @@ class DesignSpace:
 
     # -- scaling -----------------------------------------------------------------
     def to_unit(self, design: np.ndarray) -> np.ndarray:
-        """Scale designs (``... x dim``, physical units) to the unit cube (no checks)."""
+        """Scale designs (``... x dim``, physical units) to the unit cube."""
         return (np.asarray(design, dtype=np.float64) - self._low) / self._span
 
     def from_unit(self, unit: np.ndarray) -> np.ndarray:
@@ -324,7 +324,9 @@ class TaskSpace:
             if low is None or high is None:
                 raise ValueError("an interval task space needs low and high")
             if not (math.isfinite(low) and math.isfinite(high) and low < high):
-                raise ValueError(f"task interval [{low}, {high}] is not a valid interval")
+                raise ValueError(
+                    f"task interval [{low}, {high}] is not a valid interval"
+                )
             self._names = None
             self.name = name
             self.low = float(low)
@@ -369,7 +371,8 @@ class TaskSpace:
         if self._names is not None:
             return f"TaskSpace.finite({list(self._names)})"
         unit = f" {self.unit}" if self.unit else ""
-        return f"TaskSpace.interval({self.name!r}, [{_fmt(self.low)}, {_fmt(self.high)}]{unit})"
+        bounds = f"[{_fmt(self.low)}, {_fmt(self.high)}]{unit}"
+        return f"TaskSpace.interval({self.name!r}, {bounds})"
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, TaskSpace) and self.to_dict() == other.to_dict()
@@ -390,7 +393,7 @@ class TaskSpace:
 
     # -- validation --------------------------------------------------------------
     def validate(self, task: TaskLike) -> int | float:
-        """Return the canonical task (``int`` index or ``float``), or raise ``ValueError``."""
+        """The canonical task (``int`` index or ``float``); raises ``ValueError``."""
         if self._names is not None:
             if isinstance(task, str):
                 if task not in self._names:
@@ -442,7 +445,7 @@ class TaskSpace:
 
     # -- encoding and scaling ----------------------------------------------------
     def encode(self, task: TaskLike) -> np.ndarray:
-        """Policy encoding: one-hot (finite) or the value scaled to [0, 1] (interval)."""
+        """Policy encoding: one-hot (finite), or the value scaled to [0, 1]."""
         t = self.validate(task)
         if self._names is not None:
             out = np.zeros(len(self._names), dtype=np.float32)

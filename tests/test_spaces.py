@@ -16,7 +16,9 @@ def space() -> DesignSpace:
             Parameter("alpha", -1.0, 1.0, unit="rad"),
         ],
         constraints=[
-            Constraint("tip_positive", lambda d: d[0] + 0.1 * d[1], "l + 0.1 alpha >= 0")
+            Constraint(
+                "tip_positive", lambda d: d[0] + 0.1 * d[1], "l + 0.1 alpha >= 0"
+            )
         ],
     )
 
@@ -48,7 +50,9 @@ def test_validate_accepts_sequence_and_mapping(space: DesignSpace) -> None:
         (["a", "b"], ["numeric"]),
     ],
 )
-def test_validate_rejects(space: DesignSpace, design: object, fragments: list[str]) -> None:
+def test_validate_rejects(
+    space: DesignSpace, design: object, fragments: list[str]
+) -> None:
     with pytest.raises(ValueError) as err:
         space.validate(design)  # type: ignore[arg-type]
     for fragment in fragments:
@@ -89,7 +93,9 @@ def test_sampling_is_seeded_in_bounds_and_valid() -> None:
 
 
 def test_unsatisfiable_constraint_raises() -> None:
-    space = DesignSpace([Parameter("a", 0.0, 1.0)], [Constraint("never", lambda d: -1.0)])
+    space = DesignSpace(
+        [Parameter("a", 0.0, 1.0)], [Constraint("never", lambda d: -1.0)]
+    )
     with pytest.raises(RuntimeError, match="never"):
         space.sample(np.random.default_rng(0), max_tries=10)
 
@@ -114,9 +120,14 @@ def test_finite_task_space() -> None:
     assert tasks.label(1) == "square"
     draws = {tasks.sample(np.random.default_rng(s)) for s in range(20)}
     assert draws == {0, 1}
-    for bad, msg in [("oval", "unknown task 'oval'"), (2, r"outside \[0, 1\]"),
-                     (-1, r"outside \[0, 1\]"), (0.5, "not an integer"),
-                     (True, "name"), (None, "name")]:
+    for bad, msg in [
+        ("oval", "unknown task 'oval'"),
+        (2, r"outside \[0, 1\]"),
+        (-1, r"outside \[0, 1\]"),
+        (0.5, "not an integer"),
+        (True, "name"),
+        (None, "name"),
+    ]:
         with pytest.raises(ValueError, match=msg):
             tasks.validate(bad)  # type: ignore[arg-type]
 
@@ -131,7 +142,9 @@ def test_interval_task_space() -> None:
     assert tasks.from_unit(0.0) == pytest.approx(0.01)
     x = tasks.sample(np.random.default_rng(0))
     assert 0.01 <= x <= 0.02
-    with pytest.raises(ValueError, match=r"'l7' = 0.03 m is outside .*\[0.01, 0.02\] m"):
+    with pytest.raises(
+        ValueError, match=r"'l7' = 0.03 m is outside .*\[0.01, 0.02\] m"
+    ):
         tasks.validate(0.03)
     with pytest.raises(ValueError, match="outside"):
         tasks.validate(math.nan)

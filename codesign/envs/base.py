@@ -11,7 +11,8 @@ design-task pair δ = (d, h):
   with the slices given by :meth:`CodesignEnv.observation_layout`.
 * Actions are ``Box(-1, 1)``; each environment scales them to physical units.
 * ``info`` on every step holds ``is_success``, ``robustness`` (this step's q_rob in
-  [0, 1]) and the reward terms ``reward_int``, ``reward_suc``, ``reward_rob``; the reward
+  [0, 1]) and the reward terms ``reward_int``, ``reward_suc``, ``reward_rob``; the
+  reward
   is exactly ``w_int·reward_int + w_suc·reward_suc + w_rob·reward_rob``.
 * The time limit comes from the registration (``max_episode_steps``), never from inside
   :meth:`step`. A detected physics blow-up (non-finite state or reward) truncates the
@@ -93,7 +94,10 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: ``None`` or ``"rgb_array"``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 30}
+    metadata: ClassVar[dict[str, Any]] = {
+        "render_modes": ["rgb_array"],
+        "render_fps": 30,
+    }
 
     design_space: ClassVar[DesignSpace]
     task_space: ClassVar[TaskSpace]
@@ -112,13 +116,16 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> None:
         super().__init__()
         for name, value in (("w_int", w_int), ("w_suc", w_suc), ("w_rob", w_rob)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+            if not (
+                isinstance(value, int | float) and math.isfinite(value) and value >= 0
+            ):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if disturbance_sigma is None:
             disturbance_sigma = self.default_disturbance_sigma
         if not (math.isfinite(disturbance_sigma) and disturbance_sigma >= 0):
             raise ValueError(
-                f"disturbance_sigma must be a finite number >= 0, got {disturbance_sigma!r}"
+                f"disturbance_sigma must be a finite number >= 0, got "
+                f"{disturbance_sigma!r}"
             )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -191,11 +198,22 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        a = np.asarray(action, dtype=np.float64).reshape(self.action_dim)
-        if not np.isfinite(a).all():
-            raise ValueError(f"action must be finite, got {action!r}")
-        a = a.clip(-1.0, 1.0)
-        out = self._step_sim(a)
+        # Python floats: on a 1-6 vector this is 3x cheaper than numpy's isfinite/clip.
+        values = (
+            action.ravel().tolist()
+            if isinstance(action, np.ndarray)
+            else np.asarray(action, dtype=np.float64).ravel().tolist()
+        )
+        if len(values) != self.action_dim:
+            raise ValueError(
+                f"action must have {self.action_dim} values, got {len(values)}"
+            )
+        for x in values:
+            if not math.isfinite(x):
+                raise ValueError(f"action must be finite, got {action!r}")
+        out = self._step_sim(
+            np.array([-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in values])
+        )
         reward = (
             self.w_int * out.reward_int
             + self.w_suc * out.reward_suc
@@ -220,8 +238,12 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
             self._obs_buf[: self.state_dim] = 0.0
             reward = 0.0
             info.update(
-                is_success=False, robustness=0.0, reward_int=0.0, reward_suc=0.0,
-                reward_rob=0.0, physics_error=True,
+                is_success=False,
+                robustness=0.0,
+                reward_int=0.0,
+                reward_suc=0.0,
+                reward_rob=0.0,
+                physics_error=True,
             )
             terminated, truncated = False, True
         return obs, float(reward), terminated, truncated, info
@@ -235,7 +257,7 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._render_frame()
 
     def scripted_controller(self) -> ScriptedController:
-        """A scripted controller for this environment (see :class:`ScriptedController`)."""
+        """A scripted controller for this env (see :class:`ScriptedController`)."""
         raise NotImplementedError(f"{type(self).__name__} has no scripted controller")
 
     # -- subclass hooks ----------------------------------------------------------

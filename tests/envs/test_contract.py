@@ -23,7 +23,9 @@ def make(env_id: str, **kwargs: object) -> gym.Env:
 
 def rollout(env: gym.Env, seed: int, steps: int, options: dict | None = None) -> list:
     rng = np.random.default_rng(1234)
-    actions = rng.uniform(-1, 1, size=(steps, *env.action_space.shape)).astype(np.float32)
+    actions = rng.uniform(-1, 1, size=(steps, *env.action_space.shape)).astype(
+        np.float32
+    )
     obs, info = env.reset(seed=seed, options=options)
     trace = [(obs.copy(), None, None)]
     for a in actions:
@@ -66,7 +68,7 @@ def test_gymnasium_check_env(env_id: str) -> None:
         str(w.message)
         for w in caught
         # Unbounded observation boxes are deliberate (physical states).
-        if "Box" not in str(w.message) or "infinite" not in str(w.message)
+        if "Box" not in str(w.message) or "infinit" not in str(w.message)
     ]
     assert not unexpected, unexpected
     env.close()
@@ -121,7 +123,7 @@ def test_design_and_task_from_options(env_id: str) -> None:
     layout = base.observation_layout()
     for task in ts.grid(3):
         design = ds.sample(rng)
-        obs, info = env.reset(seed=1, options={"design": design, "task": task})
+        obs, _ = env.reset(seed=1, options={"design": design, "task": task})
         np.testing.assert_array_equal(base.design, design)
         assert base.task == task
         np.testing.assert_allclose(obs[layout["design"]], ds.to_unit(design), atol=1e-6)
@@ -147,7 +149,9 @@ def test_bad_designs_and_tasks_raise(env_id: str) -> None:
             env.reset(options={"design": design})
     with pytest.raises(ValueError, match="values"):
         env.reset(options={"design": np.append(good, 0.0)})
-    bad_tasks = ["no-such-task", ts.n_tasks, -1] if ts.is_finite else [ts.high + 1, np.nan]
+    bad_tasks = (
+        ["no-such-task", ts.n_tasks, -1] if ts.is_finite else [ts.high + 1, np.nan]
+    )
     for task in bad_tasks:
         with pytest.raises(ValueError):
             env.reset(options={"task": task})
@@ -178,7 +182,8 @@ def test_w_rob_zero_removes_the_term(env_id: str) -> None:
     for _ in range(100):
         _, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert reward == pytest.approx(
-            env.unwrapped.w_int * info["reward_int"] + env.unwrapped.w_suc * info["reward_suc"]
+            env.unwrapped.w_int * info["reward_int"]
+            + env.unwrapped.w_suc * info["reward_suc"]
         )
         if terminated or truncated:
             env.reset()
@@ -196,16 +201,26 @@ def test_rgb_array_render(env_id: str) -> None:
 
 
 def test_bad_constructor_arguments(env_id: str) -> None:
-    for kwargs in ({"w_rob": -1.0}, {"w_int": np.nan}, {"disturbance_sigma": -0.1},
-                   {"render_mode": "human"}):
+    cls = gym.spec(env_id).entry_point
+    module, _, name = cls.partition(":")
+    env_cls = getattr(__import__(module, fromlist=[name]), name)
+    for kwargs in (
+        {"w_rob": -1.0},
+        {"w_int": np.nan},
+        {"disturbance_sigma": -0.1},
+        {"render_mode": "human"},
+    ):
         with pytest.raises(ValueError):
-            make(env_id, **kwargs)
+            env_cls(**kwargs)
 
 
 def test_without_disturbance_motion_depends_on_actions_alone(env_id: str) -> None:
     """With σ_ε = 0 nothing random happens after reset; with σ_ε > 0 it does."""
     for sigma, expect_same in ((0.0, True), (None, False)):
-        a, b = make(env_id, disturbance_sigma=sigma), make(env_id, disturbance_sigma=sigma)
+        a, b = (
+            make(env_id, disturbance_sigma=sigma),
+            make(env_id, disturbance_sigma=sigma),
+        )
         a.reset(seed=4)
         b.reset(seed=4)
         b.unwrapped.np_random = np.random.default_rng(999)  # a different stream

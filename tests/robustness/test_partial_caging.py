@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -34,7 +35,9 @@ def test_closed_form_disk_in_v() -> None:
 def test_weights() -> None:
     tool = v_tool(math.pi / 3)
     depth_only = partial_caging_score(tool, (0.5, 0.0), 0.1, 2.0, depth_weight=1.0)
-    assert depth_only == pytest.approx((math.cos(math.pi / 6) - 0.5) / math.cos(math.pi / 6))
+    assert depth_only == pytest.approx(
+        (math.cos(math.pi / 6) - 0.5) / math.cos(math.pi / 6)
+    )
     clear_only = partial_caging_score(tool, (0.5, 0.0), 0.1, 2.0, depth_weight=0.0)
     assert clear_only == pytest.approx(1 - (2 * math.sin(math.pi / 6) - 0.2) / 2.0)
 
@@ -55,7 +58,7 @@ def test_monotone_in_depth() -> None:
     tool = v_tool(2 * math.pi / 3)
     xs = np.linspace(0.05, 0.55, 30)
     scores = [partial_caging_score(tool, (x, 0.0), 0.1, 2.0) for x in xs]
-    assert all(a >= b for a, b in zip(scores, scores[1:], strict=False))
+    assert all(a >= b for a, b in itertools.pairwise(scores))
     assert scores[0] > scores[-1]
 
 
@@ -64,10 +67,14 @@ def test_rigid_motion_invariance() -> None:
     tool = [(0.1, 0.12), (0.06, 0.05), (0.0, 0.0), (0.06, -0.05), (0.1, -0.12)]
     for _ in range(50):
         obj = (rng.uniform(-0.05, 0.15), rng.uniform(-0.15, 0.15))
-        theta, t = rng.uniform(-math.pi, math.pi), (rng.uniform(-1, 1), rng.uniform(-1, 1))
+        theta, t = (
+            rng.uniform(-math.pi, math.pi),
+            (rng.uniform(-1, 1), rng.uniform(-1, 1)),
+        )
         a = partial_caging_score(tool, obj, 0.03, 0.3)
-        b = partial_caging_score(transform(tool, theta, t), transform([obj], theta, t)[0],
-                                 0.03, 0.3)
+        b = partial_caging_score(
+            transform(tool, theta, t), transform([obj], theta, t)[0], 0.03, 0.3
+        )
         assert a == pytest.approx(b, abs=1e-12)
         # Reversing the polyline's direction changes nothing.
         assert partial_caging_score(tool[::-1], obj, 0.03, 0.3) == pytest.approx(a)
@@ -81,7 +88,9 @@ def test_u_tool_closed_form() -> None:
     r, wmax = 0.04, 0.4
     depth_total = jx + l5
     x = 0.08
-    expected = 0.5 * (depth_total - x) / depth_total + 0.5 * (1 - (2 * jy - 2 * r) / wmax)
+    expected = 0.5 * (depth_total - x) / depth_total + 0.5 * (
+        1 - (2 * jy - 2 * r) / wmax
+    )
     assert partial_caging_score(tool, (x, 0.0), r, wmax) == pytest.approx(expected)
 
 

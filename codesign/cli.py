@@ -1,0 +1,229 @@
+"""The ``codesign`` command line.
+
+Subcommands (``codesign <cmd> --help`` for each):
+
+* ``demo``: the scripted controllers on the environments, with rendered frames;
+* ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
+* ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair.
+
+The CLI holds no logic of its own: it parses, calls the library, and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import sys
+import typing
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+__all__ = ["main", "resolve_env_id"]
+
+log = logging.getLogger("codesign")
+
+
+def resolve_env_id(name: str) -> str:
+    """``"VPush"``, ``"vpush"`` or ``"codesign/VPush-v0"`` -> ``"codesign/VPush-v0"``.
+
+    Raises:
+        SystemExit: with the list of known environments, for an unknown name.
+    """
+    from codesign.envs import ENV_IDS
+
+    if name in ENV_IDS:
+        return name
+    by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
+    key = name.split("/")[-1].split("-v")[0].lower()
+    if key in by_short:
+        return by_short[key]
+    raise SystemExit(
+        f"unknown environment {name!r}; choose one of "
+        + ", ".join(i.split("/")[-1].split("-v")[0] for i in ENV_IDS)
+    )
+
+
+# -- demo ------------------------------------------------------------------------
+def _cmd_demo(args: argparse.Namespace) -> int:
+    from codesign.demo import run_demo
+
+    summary = run_demo(
+        Path(args.out),
+        episodes=args.episodes,
+        seed=args.seed,
+        env_ids=[resolve_env_id(e) for e in args.env] if args.env else None,
+    )
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+# -- train -----------------------------------------------------------------------
+_TRAIN_ALIASES = {"total_frames": "steps", "disturbance_sigma": "sigma"}
+_TRAIN_SKIP = {"env_id", "env_kwargs"}
+
+
+def _add_config_options(parser: argparse.ArgumentParser) -> None:
+    from codesign.policy.config import PPOConfig, field_docs
+
+    docs = field_docs()
+    hints = typing.get_type_hints(PPOConfig)
+    for f in dataclasses.fields(PPOConfig):
+        if f.name in _TRAIN_SKIP:
+            continue
+        flag = "--" + _TRAIN_ALIASES.get(f.name, f.name).replace("_", "-")
+        hint = hints[f.name]
+        kwargs: dict[str, Any] = {
+            "dest": f.name,
+            "default": None,
+            "help": docs.get(f.name, ""),
+        }
+        if f.name == "hidden_sizes":
+            kwargs.update(type=int, nargs="+", metavar="WIDTH")
+        elif hint in (int,):
+            kwargs.update(type=int)
+        else:
+            kwargs.update(type=float)
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if default is not None:
+            kwargs["help"] += f" (default {default})"
+        parser.add_argument(flag, **kwargs)
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from codesign.policy import preset, train
+    from codesign.policy.config import PPOConfig
+
+    env_id = resolve_env_id(args.env)
+    overrides = {
+        f.name: getattr(args, f.name)
+        for f in dataclasses.fields(PPOConfig)
+        if f.name not in _TRAIN_SKIP and getattr(args, f.name, None) is not None
+    }
+    if "hidden_sizes" in overrides:
+        overrides["hidden_sizes"] = tuple(overrides["hidden_sizes"])
+    try:
+        config = preset(env_id, args.preset, **overrides)
+    except ValueError as exc:
+        raise SystemExit(f"error: {exc}") from exc
+    out = Path(args.out or f"runs/{env_id.split('/')[-1]}-seed{config.seed}")
+    log.info("training %s into %s", env_id, out)
+    result = train(config, out, resume=args.resume, progress=not args.quiet)
+    print(
+        json.dumps(
+            {
+                k: str(v) if isinstance(v, Path) else v
+                for k, v in dataclasses.asdict(result).items()
+            },
+            indent=2,
+        )
+    )
+    return 0
+
+
+# -- evaluate --------------------------------------------------------------------
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+    source = Path(args.checkpoint)
+    if source.exists():
+        policy = UniversalPolicy.load(source)
+    else:
+        policy = UniversalPolicy.pretrained(resolve_env_id(args.checkpoint))
+    task: Any = args.task
+    try:
+        task = int(task)
+    except ValueError:
+        try:
+            task = float(task)
+        except ValueError:
+            pass  # a task name
+    with PolicyEvaluator(
+        policy,
+        n_rollouts=args.n,
+        w=args.w,
+        sigma=args.sigma,
+        seed=args.seed,
+        deterministic=not args.stochastic,
+    ) as ev:
+        score = ev.evaluate([(args.design, task)])[0]
+    out = dataclasses.asdict(score)
+    out["design"] = [float(x) for x in score.design]
+    out["env_id"] = policy.env_id
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="codesign",
+        description="Co-design manipulation tools and their control policies.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="run the scripted controllers and render frames")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--episodes", type=int, default=20, help="episodes per env and task")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env", nargs="*", help="environments (default: all)")
+    p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser(
+        "train",
+        help="train a universal PPO policy",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    p.add_argument("env", help="environment, e.g. VPush or codesign/VPush-v0")
+    p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
+    p.add_argument("--out", help="output folder (default runs/<Env>-seed<seed>)")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from OUT/checkpoint.pt if it exists",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_config_options(p)
+    p.set_defaults(func=_cmd_train)
+
+    p = sub.add_parser("evaluate", help="score a design-task pair with a policy")
+    p.add_argument(
+        "checkpoint", help="a checkpoint file, or an env name for its shipped policy"
+    )
+    p.add_argument(
+        "--design",
+        type=float,
+        nargs="+",
+        required=True,
+        help="design values in the design space's order and units",
+    )
+    p.add_argument("--task", required=True, help="task name, index or value")
+    p.add_argument("--n", type=int, default=50, help="rollouts (default 50)")
+    p.add_argument("--w", type=float, default=1.0, help="weight of success in S_w")
+    p.add_argument(
+        "--sigma", type=float, default=None, help="disturbance σ_ε (default: the env's)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--stochastic", action="store_true", help="sample actions")
+    p.set_defaults(func=_cmd_evaluate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``codesign`` console script."""
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.func(args) or 0)
+    except (ValueError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,131 @@
+"""The scripted-controller demo: every environment is solvable before any learning.
+
+:func:`run_demo` runs each environment's scripted controller on seeded episodes per
+task,
+with and without the paper's disturbance, writes an animated GIF and a filmstrip PNG of
+one episode per environment, and returns the success rates.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from PIL import Image
+
+from codesign.envs import ENV_IDS
+
+__all__ = ["run_demo", "scripted_success_rate"]
+
+log = logging.getLogger(__name__)
+
+
+def scripted_success_rate(
+    env_id: str,
+    task: int | float,
+    episodes: int,
+    *,
+    seed: int = 0,
+    disturbance_sigma: float | None = None,
+) -> float:
+    """Success rate of the env's scripted controller on ``episodes`` seeded episodes."""
+    env = gym.make(
+        env_id, disable_env_checker=True, disturbance_sigma=disturbance_sigma
+    )
+    base = env.unwrapped
+    ctrl = base.scripted_controller()
+    wins = 0
+    try:
+        for k in range(episodes):
+            env.reset(seed=seed + k, options={"task": task})
+            ctrl.reset(base)
+            while True:
+                _, _, terminated, truncated, info = env.step(ctrl.act(base))
+                if terminated or truncated:
+                    wins += bool(info["is_success"])
+                    break
+    finally:
+        env.close()
+    return wins / episodes
+
+
+def _record(env_id: str, seed: int, every: int = 4) -> list[np.ndarray]:
+    env = gym.make(env_id, disable_env_checker=True, render_mode="rgb_array")
+    base = env.unwrapped
+    ctrl = base.scripted_controller()
+    env.reset(seed=seed)
+    ctrl.reset(base)
+    frames = [env.render()]
+    step = 0
+    try:
+        while True:
+            _, _, terminated, truncated, _ = env.step(ctrl.act(base))
+            step += 1
+            if step % every == 0 or terminated or truncated:
+                frames.append(env.render())
+            if terminated or truncated:
+                break
+    finally:
+        env.close()
+    return frames
+
+
+def _save_frames(frames: list[np.ndarray], out: Path, stem: str) -> dict[str, str]:
+    images = [Image.fromarray(f) for f in frames]
+    gif = out / f"{stem}.gif"
+    images[0].save(gif, save_all=True, append_images=images[1:], duration=60, loop=0)
+    picks = np.linspace(0, len(images) - 1, min(6, len(images))).round().astype(int)
+    strip = np.concatenate([frames[i] for i in picks], axis=1)
+    png = out / f"{stem}.png"
+    Image.fromarray(strip).save(png)
+    return {"gif": str(gif), "filmstrip": str(png)}
+
+
+def run_demo(
+    out_dir: Path,
+    *,
+    episodes: int = 20,
+    seed: int = 0,
+    env_ids: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Run the scripted controllers; write frames and ``summary.json`` to ``out_dir``.
+
+    Args:
+        out_dir: Output folder (created).
+        episodes: Seeded episodes per environment, task and disturbance setting.
+        seed: First episode seed.
+        env_ids: Environments (default: every registered one).
+
+    Returns:
+        Per env: success rate per task without and with the default disturbance, and
+        the written files.
+    """
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary: dict[str, Any] = {}
+    for env_id in env_ids or ENV_IDS:
+        probe = gym.make(env_id, disable_env_checker=True)
+        tasks = probe.unwrapped.task_space.grid(3)
+        label = probe.unwrapped.task_space.label
+        sigma = probe.unwrapped.default_disturbance_sigma
+        probe.close()
+        rates: dict[str, Any] = {}
+        for task in tasks:
+            rates[label(task)] = {
+                "no_disturbance": scripted_success_rate(
+                    env_id, task, episodes, seed=seed, disturbance_sigma=0.0
+                ),
+                f"sigma={sigma:g}": scripted_success_rate(
+                    env_id, task, episodes, seed=seed
+                ),
+            }
+        stem = env_id.split("/")[-1]
+        files = _save_frames(_record(env_id, seed), out_dir, stem)
+        summary[env_id] = {"success_rate": rates, "episodes": episodes, **files}
+        log.info("%s: %s", env_id, rates)
+    (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
+    return summary

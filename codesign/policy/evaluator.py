@@ -1,0 +1,308 @@
+"""The frozen policy as a black box: performance scores of design-task pairs (SPEC §5).
+
+``PolicyEvaluator.evaluate(pairs)`` runs N rollouts of the frozen universal policy on
+each pair δ = (d, h) under the disturbance σ_ε and returns, per pair,
+
+    S_w(δ) = w · mean(q_suc) + (1 − w) · mean(q_rob)
+
+with q_suc the per-rollout success indicator and q_rob the per-rollout mean of the step
+robustness over the steps where the object is engaged with the tool (robustness > 0),
+0 if never engaged; standard errors come with every mean.
+
+Seeds (common random numbers): rollout j of a pair on task h is seeded by
+``SeedSequence([seed, stream, key(h), j])`` — the evaluator's seed, the rollout index
+and the task, but *not* the design. Two designs on the same task therefore meet the same
+initial states and the same disturbance draws, so their difference is the design's
+effect, not noise; and evaluating the same pair twice gives identical scores.
+
+Actions: the optimisers use the deterministic (mean) action by default. The stochastic
+policy was useful for exploration during training; for scoring designs its action noise
+only adds variance to S_w (the GP's observation noise) without reflecting the design,
+while the disturbance σ_ε keeps the rollouts random. ``deterministic=False`` samples
+``loc + scale·ε`` from a per-rollout generator, so results stay reproducible however the
+rollouts are batched.
+
+Every rollout is counted: :attr:`PolicyEvaluator.rollouts` for ``evaluate`` (the
+currency in which optimisers are compared) and :attr:`PolicyEvaluator.test_rollouts`
+for :meth:`PolicyEvaluator.test_success`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import codesign.envs  # noqa: F401  (registers the environments)
+from codesign.policy.universal import UniversalPolicy
+from codesign.spaces import DesignLike, TaskLike
+
+__all__ = ["PairScore", "PolicyEvaluator", "Rollout"]
+
+EVAL_STREAM = 0
+TEST_STREAM = 1
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """One finished rollout.
+
+    Attributes:
+        success: ``info["is_success"]`` at the last step.
+        robustness: Mean step robustness over the engaged steps (0 if never engaged).
+        ret: Undiscounted return.
+        length: Steps.
+    """
+
+    success: bool
+    robustness: float
+    ret: float
+    length: int
+
+
+@dataclass(frozen=True)
+class PairScore:
+    """The performance score of one design-task pair, with its ingredients.
+
+    Attributes:
+        design: The design (physical units).
+        task: The canonical task (index or value).
+        score: S_w = w·q_suc + (1 − w)·q_rob, in [0, 1].
+        score_se: Standard error of ``score`` (over the rollouts).
+        q_suc: Success rate.
+        q_suc_se: Its standard error.
+        q_rob: Mean robustness.
+        q_rob_se: Its standard error.
+        n_rollouts: Rollouts behind these numbers.
+    """
+
+    design: np.ndarray
+    task: int | float
+    score: float
+    score_se: float
+    q_suc: float
+    q_suc_se: float
+    q_rob: float
+    q_rob_se: float
+    n_rollouts: int
+
+
+def _se(x: np.ndarray) -> float:
+    return float(x.std(ddof=1) / math.sqrt(len(x))) if len(x) > 1 else 0.0
+
+
+def _task_key(task: int | float) -> int:
+    if isinstance(task, int):
+        return task
+    return int(np.float64(task).view(np.uint64))
+
+
+class PolicyEvaluator:
+    """Scores design-task pairs by rolling out a frozen universal policy.
+
+    Args:
+        policy: A :class:`UniversalPolicy`, or a checkpoint path.
+        env_id: The environment; defaults to the policy's. A policy for another env is
+            refused.
+        n_rollouts: N, rollouts per evaluated pair (>= 1).
+        w: Weight of the success rate in S_w, in [0, 1].
+        sigma: Disturbance σ_ε during evaluation; ``None`` takes the env's default
+            (the paper's value).
+        seed: The evaluator's seed (common random numbers; see the module docstring).
+        deterministic: Mean actions (default) or sampled actions.
+        n_envs: Environments stepped in lockstep (one batched policy call per step).
+        env_kwargs: Further env constructor arguments.
+    """
+
+    def __init__(
+        self,
+        policy: UniversalPolicy | str | Path,
+        env_id: str | None = None,
+        *,
+        n_rollouts: int = 15,
+        w: float = 1.0,
+        sigma: float | None = None,
+        seed: int = 0,
+        deterministic: bool = True,
+        n_envs: int = 32,
+        env_kwargs: dict[str, Any] | None = None,
+    ) -> None:
+        if not isinstance(policy, UniversalPolicy):
+            policy = UniversalPolicy.load(policy, env_id=env_id)
+        self.env_id = env_id or policy.env_id
+        if policy.env_id != self.env_id:
+            raise ValueError(
+                f"the policy was trained on {policy.env_id!r}, not {self.env_id!r}; "
+                f"pass a policy for {self.env_id!r}"
+            )
+        if (
+            isinstance(n_rollouts, bool)
+            or not isinstance(n_rollouts, int)
+            or n_rollouts < 1
+        ):
+            raise ValueError(f"n_rollouts must be an integer >= 1, got {n_rollouts!r}")
+        if not (isinstance(w, int | float) and 0.0 <= w <= 1.0):
+            raise ValueError(f"w must lie in [0, 1], got {w!r}")
+        if sigma is not None and not (math.isfinite(sigma) and sigma >= 0):
+            raise ValueError(f"sigma must be >= 0, got {sigma!r}")
+        if n_envs < 1:
+            raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+        self.policy = policy
+        self.n_rollouts = n_rollouts
+        self.w = float(w)
+        self.seed = int(seed)
+        self.deterministic = bool(deterministic)
+        self.env_kwargs = dict(env_kwargs or {})
+        if sigma is not None:
+            self.env_kwargs["disturbance_sigma"] = float(sigma)
+        self.n_envs = int(n_envs)
+        self._envs: list[gym.Env] = []
+        probe = gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
+        policy.check_env(probe)
+        self.design_space = probe.unwrapped.design_space
+        self.task_space = probe.unwrapped.task_space
+        self.sigma = probe.unwrapped.disturbance_sigma
+        self._envs.append(probe)
+        self.rollouts = 0
+        self.test_rollouts = 0
+
+    # -- public API --------------------------------------------------------------
+    def evaluate(self, pairs: Iterable[tuple[DesignLike, TaskLike]]) -> list[PairScore]:
+        """S_w and its ingredients for each ``(design, task)`` pair (N rollouts each).
+
+        Raises:
+            ValueError: a design or task outside the env's spaces (names the parameter
+                and its bounds), or no pairs.
+        """
+        checked = [
+            (self.design_space.validate(d), self.task_space.validate(h))
+            for d, h in pairs
+        ]
+        if not checked:
+            raise ValueError("evaluate needs at least one (design, task) pair")
+        jobs = [
+            (d, h, self._seed(EVAL_STREAM, h, j))
+            for d, h in checked
+            for j in range(self.n_rollouts)
+        ]
+        results = self.run(jobs)
+        self.rollouts += len(jobs)
+        out = []
+        for i, (d, h) in enumerate(checked):
+            chunk = results[i * self.n_rollouts : (i + 1) * self.n_rollouts]
+            out.append(self._score(d, h, chunk))
+        return out
+
+    def test_success(self, design: DesignLike, n: int = 25) -> tuple[float, float]:
+        """Test success rate of a design over tasks from H, and its standard error.
+
+        Tasks are stratified over H (finite: each task in turn; interval: ``n``
+        equally spaced values), rollouts use a separate seed stream from
+        :meth:`evaluate`, and they are counted in :attr:`test_rollouts` only.
+        """
+        if n < 1:
+            raise ValueError(f"n must be >= 1, got {n}")
+        d = self.design_space.validate(design)
+        grid = self.task_space.grid(None if self.task_space.is_finite else max(2, n))
+        tasks = [grid[j % len(grid)] for j in range(n)]
+        jobs = [(d, h, self._seed(TEST_STREAM, h, j)) for j, h in enumerate(tasks)]
+        results = self.run(jobs)
+        self.test_rollouts += len(jobs)
+        suc = np.array([r.success for r in results], dtype=float)
+        return float(suc.mean()), _se(suc)
+
+    def run(self, jobs: Sequence[tuple[np.ndarray, int | float, int]]) -> list[Rollout]:
+        """Roll out ``(design, task, seed)`` jobs in lockstep batches (not counted)."""
+        results: list[Rollout | None] = [None] * len(jobs)
+        n_slots = min(self.n_envs, len(jobs))
+        while len(self._envs) < n_slots:
+            self._envs.append(
+                gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
+            )
+        obs = np.zeros((n_slots, self.policy.obs_dim), dtype=np.float32)
+        slot_job = [-1] * n_slots
+        acc = np.zeros((n_slots, 4))  # return, length, robustness sum, engaged steps
+        rngs: list[np.random.Generator | None] = [None] * n_slots
+        next_job = 0
+
+        def start(slot: int) -> None:
+            nonlocal next_job
+            if next_job >= len(jobs):
+                slot_job[slot] = -1
+                return
+            d, h, s = jobs[next_job]
+            obs[slot], _ = self._envs[slot].reset(
+                seed=s, options={"design": d, "task": h}
+            )
+            if not self.deterministic:
+                rngs[slot] = np.random.default_rng(np.random.SeedSequence([s, 1]))
+            slot_job[slot] = next_job
+            acc[slot] = 0.0
+            next_job += 1
+
+        for slot in range(n_slots):
+            start(slot)
+        act_dim = self.policy.action_dim
+        while True:
+            live = [i for i in range(n_slots) if slot_job[i] >= 0]
+            if not live:
+                break
+            noise = None
+            if not self.deterministic:
+                noise = np.stack([rngs[i].standard_normal(act_dim) for i in live])  # type: ignore[union-attr]
+            actions = self.policy.act(obs[live], noise=noise)
+            for k, i in enumerate(live):
+                o, r, term, trunc, info = self._envs[i].step(actions[k])
+                obs[i] = o
+                acc[i, 0] += r
+                acc[i, 1] += 1
+                q = info["robustness"]
+                if q > 0.0:
+                    acc[i, 2] += q
+                    acc[i, 3] += 1
+                if term or trunc:
+                    results[slot_job[i]] = Rollout(
+                        success=bool(info["is_success"]),
+                        robustness=float(acc[i, 2] / acc[i, 3]) if acc[i, 3] else 0.0,
+                        ret=float(acc[i, 0]),
+                        length=int(acc[i, 1]),
+                    )
+                    start(i)
+        return [r for r in results if r is not None]
+
+    def close(self) -> None:
+        for env in self._envs:
+            env.close()
+        self._envs = []
+
+    def __enter__(self) -> PolicyEvaluator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- internals ---------------------------------------------------------------
+    def _seed(self, stream: int, task: int | float, j: int) -> int:
+        ss = np.random.SeedSequence([self.seed, stream, _task_key(task), j])
+        return int(ss.generate_state(1)[0])
+
+    def _score(self, d: np.ndarray, h: int | float, chunk: list[Rollout]) -> PairScore:
+        suc = np.array([r.success for r in chunk], dtype=float)
+        rob = np.array([r.robustness for r in chunk], dtype=float)
+        s = self.w * suc + (1.0 - self.w) * rob
+        return PairScore(
+            design=d.copy(),
+            task=h,
+            score=float(s.mean()),
+            score_se=_se(s),
+            q_suc=float(suc.mean()),
+            q_suc_se=_se(suc),
+            q_rob=float(rob.mean()),
+            q_rob_se=_se(rob),
+            n_rollouts=len(chunk),
+        )

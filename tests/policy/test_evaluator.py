@@ -1,0 +1,85 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+ENV = "codesign/VPush-v0"
+
+
+@pytest.fixture
+def policy(smoke_run: Path) -> UniversalPolicy:
+    return UniversalPolicy.load(smoke_run / "policy.pt")
+
+
+def pairs() -> list[tuple[list[float], object]]:
+    return [([0.5], "circle"), ([2.0], "square"), ([1.2], 0)]
+
+
+def test_same_seed_same_scores_and_exact_count(policy: UniversalPolicy) -> None:
+    a = PolicyEvaluator(policy, n_rollouts=3, w=0.5, seed=7)
+    b = PolicyEvaluator(policy, n_rollouts=3, w=0.5, seed=7, n_envs=2)
+    sa, sb = a.evaluate(pairs()), b.evaluate(pairs())
+    assert [s.score for s in sa] == [s.score for s in sb]
+    assert a.rollouts == 9 and b.rollouts == 9
+    a.evaluate(pairs()[:1])
+    assert a.rollouts == 12
+    rate, se = a.test_success([1.0], n=4)
+    assert a.rollouts == 12 and a.test_rollouts == 4
+    assert 0.0 <= rate <= 1.0 and se >= 0.0
+    for s in sa:
+        assert 0.0 <= s.score <= 1.0
+        assert s.score == pytest.approx(0.5 * s.q_suc + 0.5 * s.q_rob)
+        assert s.n_rollouts == 3 and s.score_se >= 0 and math.isfinite(s.q_rob_se)
+    a.close()
+    b.close()
+
+
+def test_common_random_numbers_across_designs(policy: UniversalPolicy) -> None:
+    ev = PolicyEvaluator(policy, n_rollouts=2, w=1.0, seed=1)
+    jobs = [(np.array([d]), 0, ev._seed(0, 0, 0)) for d in (0.5, 2.5)]
+    # Same task and rollout index -> same seed whatever the design.
+    assert jobs[0][2] == jobs[1][2]
+    assert ev._seed(0, 0, 0) != ev._seed(0, 1, 0) != ev._seed(0, 0, 1)
+    ev.close()
+
+
+def test_w_one_is_the_success_rate(policy: UniversalPolicy) -> None:
+    ev = PolicyEvaluator(policy, n_rollouts=2, w=1.0)
+    for s in ev.evaluate(pairs()):
+        assert s.score == s.q_suc
+    ev.close()
+
+
+def test_stochastic_actions_reproducible_across_batching(
+    policy: UniversalPolicy,
+) -> None:
+    a = PolicyEvaluator(policy, n_rollouts=3, w=0.3, deterministic=False, n_envs=1)
+    b = PolicyEvaluator(policy, n_rollouts=3, w=0.3, deterministic=False, n_envs=5)
+    assert [s.score for s in a.evaluate(pairs())] == [
+        s.score for s in b.evaluate(pairs())
+    ]
+
+
+def test_bad_arguments(policy: UniversalPolicy) -> None:
+    with pytest.raises(ValueError, match="w must"):
+        PolicyEvaluator(policy, w=1.5)
+    with pytest.raises(ValueError, match="n_rollouts"):
+        PolicyEvaluator(policy, n_rollouts=0)
+    with pytest.raises(ValueError, match="sigma"):
+        PolicyEvaluator(policy, sigma=-1.0)
+    with pytest.raises(ValueError, match="trained on 'codesign/VPush-v0'"):
+        PolicyEvaluator(policy, env_id="codesign/Catch-v0")
+    ev = PolicyEvaluator(policy, n_rollouts=1)
+    with pytest.raises(ValueError, match=r"alpha3|bounds"):
+        ev.evaluate([([5.0], 0)])
+    with pytest.raises(ValueError, match="unknown task"):
+        ev.evaluate([([1.0], "triangle")])
+    with pytest.raises(ValueError, match="at least one"):
+        ev.evaluate([])
+    assert ev.rollouts == 0
+    ev.close()
