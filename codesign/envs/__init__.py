@@ -14,6 +14,7 @@ __all__ = ["ENV_IDS"]
 _REGISTRY: tuple[tuple[str, str, int], ...] = (
     ("codesign/Catch-v0", "codesign.envs.catch:Catch", 300),
     ("codesign/VPush-v0", "codesign.envs.vpush:VPush", 480),
+    ("codesign/Scoop-v0", "codesign.envs.scoop:Scoop", 200),
     ("codesign/PandaUPush-v0", "codesign.envs.panda_upush:PandaUPush", 300),
 )
 
