@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
-__all__ = ["ENV_IDS"]
+__all__ = ["ENV_IDS", "env_class"]
 
 # (id, entry point, max_episode_steps). The time limit lives here, never in `step`.
 _REGISTRY: tuple[tuple[str, str, int], ...] = (
@@ -23,3 +23,15 @@ ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _, _ in _REGISTRY)
 for _env_id, _entry_point, _max_steps in _REGISTRY:
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)
+
+
+def env_class(env_id: str) -> type:
+    """The environment class registered under ``env_id`` (imports its module).
+
+    Its class attributes (``design_space``, ``task_space``, ...) describe the env
+    without building one.
+    """
+    from gymnasium.envs.registration import load_env_creator, spec
+
+    entry = spec(env_id).entry_point
+    return load_env_creator(entry) if isinstance(entry, str) else entry

@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pymunk
 
+from codesign.envs._pymunk import dispose_space
 from codesign.envs.base import CodesignEnv, SimStep
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.robustness.energy_bounded import (
@@ -419,6 +420,7 @@ class Catch(CodesignEnv):
         (see ``benchmarks/env_steps_catch.py``).
         """
         self._set_geometry(design)
+        dispose_space(getattr(self, "space", None))
         space = pymunk.Space()
         space.gravity = (0.0, -GRAVITY)
         table = pymunk.Poly(space.static_body, _TABLE_VERTICES)

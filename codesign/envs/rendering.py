@@ -59,7 +59,10 @@ class Canvas:
         return [((p[0] - self.x0) * s, (self.y1 - p[1]) * s) for p in points]
 
     def polygon(
-        self, points: Iterable[Sequence[float]], fill: Color, outline: Color | None = None
+        self,
+        points: Iterable[Sequence[float]],
+        fill: Color,
+        outline: Color | None = None,
     ) -> None:
         pts = self.px(points)
         if len(pts) >= 3:
@@ -89,7 +92,9 @@ class Canvas:
         for cx, cy in (pa, pb):
             self.draw.ellipse([cx - r, cy - r, cx + r, cy + r], fill=fill)
 
-    def text(self, xy_px: tuple[float, float], text: str, fill: Color = COLORS["text"]) -> None:
+    def text(
+        self, xy_px: tuple[float, float], text: str, fill: Color = COLORS["text"]
+    ) -> None:
         self.draw.text(xy_px, text, fill=fill)
 
     def to_array(self) -> np.ndarray:

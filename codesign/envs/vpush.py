@@ -24,6 +24,7 @@ import numpy as np
 import pymunk
 from pymunk._chipmunk_cffi import lib as _cp
 
+from codesign.envs._pymunk import dispose_space
 from codesign.envs.base import CodesignEnv, SimStep
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.robustness.partial_caging import (
@@ -365,6 +366,7 @@ class VPush(CodesignEnv):
         A fresh space per episode keeps an episode independent of the ones before it
         (no cached contacts, no warm-started joint impulses, no spatial-index history).
         """
+        dispose_space(getattr(self, "_space", None))
         space = pymunk.Space()
         space.iterations = SOLVER_ITERATIONS
         space.collision_slop = COLLISION_SLOP
@@ -451,6 +453,7 @@ class VPush(CodesignEnv):
         # the rebuilt scene: original and copy then step identically. The physical
         # state is untouched; only solver warm starts and orders are renewed.
         blob = pickle.dumps(tuple(getattr(self, k) for k in self._SCENE))
+        dispose_space(self._space)
         for key, value in zip(self._SCENE, pickle.loads(blob), strict=True):
             setattr(self, key, value)
         self._bind_pointers()

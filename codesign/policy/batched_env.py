@@ -2,8 +2,9 @@
 
 TorchRL's per-call overhead (about 230 µs a step here) is 10x the physics of one planar
 env, and ``ParallelEnv`` is slower than a single env on 2 cores (stack-notes §1–2). So
-one process steps N Gymnasium envs in a Python loop and hands TorchRL one batched
-tensordict per step: the overhead is paid once per N frames. The sub-envs are the
+N Gymnasium envs are stepped by one :mod:`codesign.envs.stepper` call (in this process,
+or split over worker processes sharing memory) and TorchRL sees one batched tensordict
+per step: its overhead is paid once per N frames. The sub-envs are the
 registered environments themselves (``gymnasium.make``, with their ``TimeLimit``): no
 second implementation of any physics, reward or observation exists.
 
@@ -16,18 +17,16 @@ is what makes an interrupted training resume to the identical result.
 
 from __future__ import annotations
 
-import pickle
 from dataclasses import dataclass
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-import codesign.envs  # noqa: F401  (registers the environments)
+from codesign.envs.stepper import make_stepper
 
 __all__ = ["BatchedEnv", "EpisodeStats"]
 
@@ -58,13 +57,15 @@ class BatchedEnv(EnvBase):
 
     Args:
         env_id: A registered id, e.g. ``"codesign/VPush-v0"``.
-        n_envs: Number of sub-environments stepped in one process.
+        n_envs: Number of sub-environments stepped together.
         env_kwargs: Keyword arguments for every sub-env (``w_rob``,
             ``disturbance_sigma``, ...).
         seed: Seed for the sub-envs' first resets (split with ``SeedSequence``);
             ``set_seed`` may replace it before the first reset.
         reset_options: ``options`` passed to every sub-env reset (e.g. a fixed
             design and task); ``None`` samples them (universal training).
+        n_workers: Processes stepping the sub-envs (1: this process). Results are
+            identical for any number of workers.
     """
 
     def __init__(
@@ -74,6 +75,7 @@ class BatchedEnv(EnvBase):
         env_kwargs: dict[str, Any] | None = None,
         seed: int = 0,
         reset_options: dict[str, Any] | None = None,
+        n_workers: int = 1,
     ) -> None:
         if n_envs < 1:
             raise ValueError(f"n_envs must be >= 1, got {n_envs}")
@@ -81,13 +83,9 @@ class BatchedEnv(EnvBase):
         self.env_id = env_id
         self.env_kwargs = dict(env_kwargs or {})
         self.reset_options = reset_options
-        self.envs = [
-            gym.make(env_id, disable_env_checker=True, **self.env_kwargs)
-            for _ in range(n_envs)
-        ]
-        base = self.envs[0].unwrapped
-        self.obs_dim = int(base.observation_space.shape[0])
-        self.action_dim = int(base.action_space.shape[0])
+        self.stepper = make_stepper(env_id, n_envs, n_workers, self.env_kwargs)
+        self.obs_dim = self.stepper.obs_dim
+        self.action_dim = self.stepper.act_dim
         n = n_envs
         self.observation_spec = Composite(
             observation=Unbounded(shape=(n, self.obs_dim), dtype=torch.float32),
@@ -103,7 +101,6 @@ class BatchedEnv(EnvBase):
             truncated=Categorical(2, shape=(n, 1), dtype=torch.bool),
             shape=(n,),
         )
-        self._obs = np.zeros((n, self.obs_dim), dtype=np.float32)
         self._ret = np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
         self._rob_sum = np.zeros(n)
@@ -113,17 +110,25 @@ class BatchedEnv(EnvBase):
         self.episode_log: list[EpisodeStats] = []
         self._set_seed(seed)
 
+    @property
+    def envs(self) -> list[Any]:
+        """The sub-environments (in-process stepping only)."""
+        envs = getattr(self.stepper, "envs", None)
+        if envs is None:
+            raise AttributeError("the sub-envs live in worker processes")
+        return envs
+
     # -- TorchRL hooks -----------------------------------------------------------
     def _set_seed(self, seed: int | None) -> None:
         children = np.random.SeedSequence(0 if seed is None else seed).spawn(
-            len(self.envs)
+            self.batch_size[0]
         )
         self._pending_seeds = [int(c.generate_state(1)[0]) for c in children]
 
     def _reset(
         self, tensordict: TensorDictBase | None = None, **kwargs: Any
     ) -> TensorDictBase:
-        n = len(self.envs)
+        n = self.batch_size[0]
         if self._restored:
             # The first reset after `restore` hands back the restored observations.
             self._restored = False
@@ -131,20 +136,20 @@ class BatchedEnv(EnvBase):
             mask = None
             if tensordict is not None and "_reset" in tensordict.keys():
                 mask = tensordict.get("_reset").reshape(n).numpy()
-            for i, env in enumerate(self.envs):
-                if mask is not None and not mask[i]:
-                    continue
-                seed, self._pending_seeds[i] = self._pending_seeds[i], None
-                obs, _ = env.reset(seed=seed, options=self.reset_options)
-                self._obs[i] = obs
-                self._ret[i] = 0.0
-                self._len[i] = 0
-                self._rob_sum[i] = 0.0
-                self._rob_n[i] = 0
+            idx = np.arange(n) if mask is None else np.flatnonzero(mask)
+            jobs = []
+            for i in idx.tolist():
+                jobs.append((i, self._pending_seeds[i]))
+                self._pending_seeds[i] = None
+            self.stepper.reset(jobs, self.reset_options)
+            self._ret[idx] = 0.0
+            self._len[idx] = 0
+            self._rob_sum[idx] = 0.0
+            self._rob_n[idx] = 0
         false = torch.zeros((n, 1), dtype=torch.bool)
         return TensorDict(
             {
-                "observation": torch.from_numpy(self._obs.copy()),
+                "observation": torch.from_numpy(self.stepper.buffers.obs.copy()),
                 "done": false,
                 "terminated": false.clone(),
                 "truncated": false.clone(),
@@ -153,40 +158,32 @@ class BatchedEnv(EnvBase):
         )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        actions = tensordict.get("action").numpy()
-        n = len(self.envs)
-        obs = self._obs
-        reward = np.empty(n, dtype=np.float32)
-        term = np.zeros(n, dtype=bool)
-        trunc = np.zeros(n, dtype=bool)
-        for i, env in enumerate(self.envs):
-            o, r, te, tr, info = env.step(actions[i])
-            obs[i] = o
-            reward[i] = r
-            term[i] = te
-            trunc[i] = tr
-            self._ret[i] += r
-            self._len[i] += 1
-            q = info["robustness"]
-            if q > 0.0:
-                self._rob_sum[i] += q
-                self._rob_n[i] += 1
-            if te or tr:
-                rob = self._rob_sum[i] / self._rob_n[i] if self._rob_n[i] else 0.0
-                self.episode_log.append(
-                    EpisodeStats(
-                        ret=float(self._ret[i]),
-                        length=int(self._len[i]),
-                        success=bool(info["is_success"]),
-                        robustness=float(rob),
-                        truncated=bool(tr and not te),
-                    )
+        b = self.stepper.buffers
+        b.action[:] = tensordict.get("action").numpy()
+        self.stepper.step()
+        reward, term, trunc = b.reward.copy(), b.terminated.copy(), b.truncated.copy()
+        self._ret += reward
+        self._len += 1
+        engaged = b.robustness > 0.0
+        self._rob_sum += np.where(engaged, b.robustness, 0.0)
+        self._rob_n += engaged
+        done = term | trunc
+        for i in np.flatnonzero(done).tolist():
+            rob = self._rob_sum[i] / self._rob_n[i] if self._rob_n[i] else 0.0
+            self.episode_log.append(
+                EpisodeStats(
+                    ret=float(self._ret[i]),
+                    length=int(self._len[i]),
+                    success=bool(b.success[i]),
+                    robustness=float(rob),
+                    truncated=bool(trunc[i] and not term[i]),
                 )
+            )
         return TensorDict(
             {
-                "observation": torch.from_numpy(obs.copy()),
+                "observation": torch.from_numpy(b.obs.copy()),
                 "reward": torch.from_numpy(reward).unsqueeze(-1),
-                "done": torch.from_numpy(term | trunc).unsqueeze(-1),
+                "done": torch.from_numpy(done).unsqueeze(-1),
                 "terminated": torch.from_numpy(term).unsqueeze(-1),
                 "truncated": torch.from_numpy(trunc).unsqueeze(-1),
             },
@@ -203,8 +200,8 @@ class BatchedEnv(EnvBase):
     def snapshot(self) -> dict[str, Any]:
         """The full mid-episode state, as checkpoint-friendly data (bytes, tensors)."""
         return {
-            "envs": [pickle.dumps(env) for env in self.envs],
-            "obs": torch.from_numpy(self._obs.copy()),
+            "envs": self.stepper.snapshot(),
+            "obs": torch.from_numpy(self.stepper.buffers.obs.copy()),
             "ret": torch.from_numpy(self._ret.copy()),
             "len": torch.from_numpy(self._len.copy()),
             "rob_sum": torch.from_numpy(self._rob_sum.copy()),
@@ -217,15 +214,13 @@ class BatchedEnv(EnvBase):
 
         Only restore snapshots you wrote yourself: the sub-envs are unpickled.
         """
-        if len(state["envs"]) != len(self.envs):
+        n = self.batch_size[0]
+        if len(state["envs"]) != n:
             raise ValueError(
-                f"snapshot holds {len(state['envs'])} envs, this batch has "
-                f"{len(self.envs)}"
+                f"snapshot holds {len(state['envs'])} envs, this batch has {n}"
             )
-        for env in self.envs:
-            env.close()
-        self.envs = [pickle.loads(b) for b in state["envs"]]
-        self._obs[:] = state["obs"].numpy()
+        self.stepper.restore(state["envs"])
+        self.stepper.buffers.obs[:] = state["obs"].numpy()
         self._ret[:] = state["ret"].numpy()
         self._len[:] = state["len"].numpy()
         self._rob_sum[:] = state["rob_sum"].numpy()
@@ -234,6 +229,5 @@ class BatchedEnv(EnvBase):
         self._restored = True
 
     def close(self, *, raise_if_closed: bool = True) -> None:
-        for env in self.envs:
-            env.close()
+        self.stepper.close()
         super().close(raise_if_closed=raise_if_closed)

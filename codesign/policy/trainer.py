@@ -37,6 +37,7 @@ from torchrl.envs import ObservationNorm, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from codesign.envs import env_class
 from codesign.policy.batched_env import BatchedEnv, EpisodeStats
 from codesign.policy.checkpoint import (
     CheckpointError,
@@ -221,9 +222,13 @@ def _train(
     else:
         loc, scale = saved["obs_norm"]["loc"], saved["obs_norm"]["scale"]
     base_env = BatchedEnv(
-        config.env_id, config.n_envs, config.env_constructor_kwargs, seed=env_seed
+        config.env_id,
+        config.n_envs,
+        config.env_constructor_kwargs,
+        seed=env_seed,
+        n_workers=config.n_workers,
     )
-    spec_env = base_env.envs[0].unwrapped
+    spec_env = env_class(config.env_id)
     obs_norm = ObservationNorm(
         loc=loc.clone(),
         scale=scale.clone(),
