@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import shlex
 import sys
 import typing
 from collections.abc import Sequence
@@ -110,6 +111,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
         raise SystemExit(f"error: {exc}") from exc
     out = Path(args.out or f"runs/{env_id.split('/')[-1]}-seed{config.seed}")
     log.info("training %s into %s", env_id, out)
+    out.mkdir(parents=True, exist_ok=True)
+    command = "codesign " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+    (out / "command.txt").write_text(command + "\n")
     result = train(config, out, resume=args.resume, progress=not args.quiet)
     print(
         json.dumps(
@@ -153,6 +157,23 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     out["design"] = [float(x) for x in score.design]
     out["env_id"] = policy.env_id
     print(json.dumps(out, indent=2))
+    return 0
+
+
+# -- ship ------------------------------------------------------------------------
+def _cmd_ship(args: argparse.Namespace) -> int:
+    from codesign.policy.model_card import ship_policy
+
+    run = Path(args.run)
+    command = args.command
+    if command is None and (run / "command.txt").exists():
+        command = (run / "command.txt").read_text().strip()
+    if not command:
+        raise SystemExit("error: pass --command (the run folder has no command.txt)")
+    card = ship_policy(
+        run, args.name, command=command, n_eval=args.n, seed=args.seed, dest=args.dest
+    )
+    print(json.dumps(card["random_pair_success"], indent=2))
     return 0
 
 
@@ -208,6 +229,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stochastic", action="store_true", help="sample actions")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser(
+        "ship",
+        help="copy a trained policy into the package with a "
+        "model card (for maintainers)",
+    )
+    p.add_argument("run", help="a finished training folder")
+    p.add_argument("--name", required=True, help="file stem, e.g. vpush")
+    p.add_argument("--n", type=int, default=500, help="rollouts for the success rate")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--command", help="the training command (default: command.txt)")
+    p.add_argument("--dest", help="target folder (default: codesign/policies)")
+    p.set_defaults(func=_cmd_ship)
     return parser
 
 

@@ -1,0 +1,76 @@
+"""The command line, run as a user would type it."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from codesign.cli import build_parser, resolve_env_id
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    return subprocess.run(
+        [sys.executable, "-m", "codesign.cli", *args],
+        capture_output=True, text=True, cwd=cwd, env=env, timeout=600,
+    )
+
+
+def test_resolve_env_id() -> None:
+    assert resolve_env_id("VPush") == "codesign/VPush-v0"
+    assert resolve_env_id("catch") == "codesign/Catch-v0"
+    assert resolve_env_id("codesign/Scoop-v0") == "codesign/Scoop-v0"
+    with pytest.raises(SystemExit, match="unknown environment 'Pong'.*VPush"):
+        resolve_env_id("Pong")
+
+
+def test_train_help_is_generated_from_the_config() -> None:
+    text = build_parser().parse_args(["train", "VPush"])  # parses
+    assert text.env == "VPush"
+    out = run("train", "--help")
+    assert out.returncode == 0
+    for flag in ("--steps", "--sigma", "--w-rob", "--seed", "--resume", "--minibatch-size",
+                 "--n-workers"):
+        assert flag in out.stdout
+    assert "Frames per gradient step" in out.stdout
+
+
+def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    res = run("train", "VPush", "--preset", "smoke", "--out", str(out), "--quiet",
+              "--seed", "3", "--torch-threads", "1")
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads(res.stdout[res.stdout.index("{"):])
+    assert summary["frames"] >= 2048
+    assert (out / "policy.pt").exists() and (out / "progress.csv").exists()
+    again = run("train", "VPush", "--preset", "smoke", "--out", str(out), "--quiet")
+    assert again.returncode != 0 and "resume" in again.stderr
+    ev = run("evaluate", str(out / "policy.pt"), "--design", "1.0", "--task", "square",
+             "--n", "3", "--w", "0.5")
+    assert ev.returncode == 0, ev.stderr[-2000:]
+    score = json.loads(ev.stdout[ev.stdout.index("{"):])
+    assert score["n_rollouts"] == 3 and 0.0 <= score["score"] <= 1.0
+    assert score["env_id"] == "codesign/VPush-v0"
+    bad = run("evaluate", str(out / "policy.pt"), "--design", "9.0", "--task", "0")
+    assert bad.returncode == 2 and "alpha3" in bad.stderr
+
+
+def test_bad_config_is_reported(tmp_path: Path) -> None:
+    res = run("train", "VPush", "--preset", "smoke", "--minibatch-size", "100000",
+              "--out", str(tmp_path / "x"))
+    assert res.returncode != 0 and "minibatch_size" in res.stderr
+
+
+def test_demo_writes_frames(tmp_path: Path) -> None:
+    res = run("demo", "--episodes", "2", "--env", "VPush", "--out", str(tmp_path))
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    entry = summary["codesign/VPush-v0"]
+    assert set(entry["success_rate"]) == {"circle", "square"}
+    assert Path(entry["gif"]).stat().st_size > 1000
+    assert Path(entry["filmstrip"]).stat().st_size > 1000
