@@ -210,14 +210,35 @@ def field_docs() -> dict[str, str]:
     return docs
 
 
-# Per-environment paper presets: what differs from the defaults. The frame budgets are
-# the reference's (reference-notes §1: Catch 5e6, VPush 5e6 requested / 1.8e6 used,
-# Panda 1e6, Scoop 2e6) unless a measured learning curve showed a shorter run suffices.
+# Per-environment paper presets: what differs from the defaults. Frame budgets follow
+# the reference (reference-notes §1: Catch 5e6, VPush 5e6 requested / 1.8e6 used,
+# Panda 1e6, Scoop 2e6), adjusted to our measured learning curves: VPush plateaus near
+# 2.5e6 frames, Catch was still rising at 4e6.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "codesign/Catch-v0": {"paper": {"total_frames": 5_000_000}},
-    "codesign/VPush-v0": {"paper": {"total_frames": 5_000_000}},
-    "codesign/PandaUPush-v0": {"paper": {"total_frames": 1_000_000, "n_envs": 32}},
-    "codesign/Scoop-v0": {"paper": {"total_frames": 2_000_000, "n_envs": 32}},
+    "codesign/Catch-v0": {"paper": {"total_frames": 6_000_000, "n_workers": 2}},
+    "codesign/VPush-v0": {"paper": {"total_frames": 4_000_000, "n_workers": 2}},
+    # The pybullet envs step 20-50x slower than the planar ones: fewer envs, longer
+    # rollouts and more epochs per batch (the update is cheap next to collection).
+    "codesign/PandaUPush-v0": {
+        "paper": {
+            "total_frames": 1_000_000,
+            "n_envs": 32,
+            "frames_per_env": 128,
+            "minibatch_size": 1024,
+            "epochs": 10,
+            "n_workers": 2,
+        }
+    },
+    "codesign/Scoop-v0": {
+        "paper": {
+            "total_frames": 2_000_000,
+            "n_envs": 32,
+            "frames_per_env": 128,
+            "minibatch_size": 1024,
+            "epochs": 10,
+            "n_workers": 2,
+        }
+    },
 }
 
 _SMOKE: dict[str, Any] = {
