@@ -1,0 +1,162 @@
+"""GP surrogates over (design, task) pairs, with capped and warm-started fits.
+
+Inputs are ``n x (dim + 1)`` float64 tensors: the design scaled to the unit cube by
+``DesignSpace.to_unit``, then the task, in the last column: the integer task index for
+a finite H, the task value scaled to [0, 1] by ``TaskSpace.to_unit`` for an interval.
+Scaling here (rather than a ``Normalize`` input transform with the same declared
+bounds, which computes the same thing) keeps the acquisition optimiser in a
+well-conditioned unit box too.
+
+* Finite H: BoTorch's ``MultiTaskGP`` (ICM: ARD RBF on the design times a
+  ``PositiveIndexKernel`` task covariance of the given rank, one noise per task,
+  ``Standardize``), told about every task (``all_tasks``) so that a task without data
+  is still predicted. Chosen over the classic ``IndexKernel`` ICM (a ``SingleTaskGP``
+  with ``RBF(design) * IndexKernel(task)``) after measuring both: equal cost once the
+  fit is capped, equal or lower held-out error (0.056 against 0.085 RMSE at 5 tasks,
+  3-D, rank 1), and positive task correlations are what correlated tasks of one
+  policy give (see ``benchmarks/bo_proposal_time.py --compare-kernels``).
+* Interval H: ``SingleTaskGP`` over the joint input (ARD RBF, so the task lengthscale
+  plays the part of the task correlation) with ``Standardize``.
+
+``MultiTaskGP``'s normalised task kernel has a flat direction (the factor and the
+diagonal can grow together), so an uncapped L-BFGS-B fit can run thousands of
+iterations (9 to 35 s at 5 tasks). Fits are therefore capped (``maxiter``) and, after
+the first, warm-started from the previous iteration's hyperparameters, which the
+optimisers save with each iteration so that a resumed run starts from the same values.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from botorch.exceptions.warnings import InputDataWarning
+from botorch.fit import fit_gpytorch_mll
+from botorch.models import MultiTaskGP, SingleTaskGP
+from botorch.models.model import Model
+from botorch.models.transforms.outcome import Standardize
+from gpytorch.mlls import ExactMarginalLogLikelihood
+from torch import Tensor
+
+__all__ = ["FitResult", "build_model", "fit_model", "get_hyperparameters"]
+
+Hyperparameters = dict[str, Any]
+
+
+@dataclass
+class FitResult:
+    """A fitted surrogate.
+
+    Attributes:
+        model: The model, in eval mode.
+        hyperparameters: Its raw parameters as nested lists (JSON-ready).
+        mll: The fitted marginal log likelihood (with priors) per observation.
+        warm: Whether the fit started from given hyperparameters.
+    """
+
+    model: Model
+    hyperparameters: Hyperparameters
+    mll: float
+    warm: bool
+
+
+def build_model(
+    train_X: Tensor, train_Y: Tensor, n_tasks: int | None, rank: int
+) -> Model:
+    """An unfitted surrogate.
+
+    Args:
+        train_X: ``n x (dim + 1)`` float64 inputs, task last (see the module doc).
+        train_Y: ``n x 1`` float64 scores.
+        n_tasks: The number of tasks of a finite H, or ``None`` for an interval.
+        rank: The rank of the task covariance (finite H only).
+    """
+    if n_tasks is None:
+        return SingleTaskGP(train_X, train_Y, outcome_transform=Standardize(m=1))
+    return MultiTaskGP(
+        train_X,
+        train_Y,
+        task_feature=-1,
+        rank=min(rank, n_tasks),
+        all_tasks=list(range(n_tasks)),
+    )
+
+
+def get_hyperparameters(model: Model) -> Hyperparameters:
+    """The model's raw parameters, ``{name: nested list}``."""
+    return {k: v.detach().cpu().tolist() for k, v in model.named_parameters()}
+
+
+def _set_hyperparameters(model: Model, params: Hyperparameters) -> None:
+    own = dict(model.named_parameters())
+    if set(params) != set(own):
+        raise ValueError(
+            "saved hyperparameters do not match the model: "
+            f"{sorted(set(params) ^ set(own))}"
+        )
+    state = {k: torch.tensor(v, dtype=own[k].dtype) for k, v in params.items()}
+    model.load_state_dict(state, strict=False)
+
+
+def _mll_per_datum(model: Model, mll: ExactMarginalLogLikelihood) -> float:
+    model.train()
+    with torch.no_grad():
+        inputs = tuple(model.train_inputs)  # type: ignore[arg-type]
+        value = mll(model(*inputs), model.train_targets, *inputs)
+    model.eval()
+    return float(value)
+
+
+def fit_model(
+    train_X: Tensor,
+    train_Y: Tensor,
+    n_tasks: int | None,
+    rank: int,
+    *,
+    maxiter: int,
+    init: Hyperparameters | None = None,
+) -> FitResult:
+    """Fit a surrogate by maximising the marginal likelihood, capped at ``maxiter``.
+
+    Args:
+        train_X, train_Y, n_tasks, rank: See :func:`build_model`.
+        maxiter: L-BFGS-B iteration cap.
+        init: Hyperparameters to start from (a warm start); ``None`` starts from the
+            model's own initialisation (seeded by the caller's torch generator).
+    """
+    with warnings.catch_warnings():
+        # The task column (0..T-1) is not in the unit cube by design.
+        warnings.simplefilter("ignore", InputDataWarning)
+        model = build_model(train_X, train_Y, n_tasks, rank)
+        if init is not None:
+            _set_hyperparameters(model, init)
+        mll = ExactMarginalLogLikelihood(model.likelihood, model)
+        fit_gpytorch_mll(mll, optimizer_kwargs={"options": {"maxiter": int(maxiter)}})
+    return FitResult(
+        model=model,
+        hyperparameters=get_hyperparameters(model),
+        mll=_mll_per_datum(model, mll),
+        warm=init is not None,
+    )
+
+
+def rebuild_model(
+    train_X: Tensor,
+    train_Y: Tensor,
+    n_tasks: int | None,
+    rank: int,
+    params: Hyperparameters,
+) -> Model:
+    """The model a fit produced, from its data and saved hyperparameters (no fit).
+
+    The optimisers always use the rebuilt model (never the fitted object itself), so
+    an uninterrupted run and a resumed one compute with identical models.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputDataWarning)
+        model = build_model(train_X, train_Y, n_tasks, rank)
+    _set_hyperparameters(model, params)
+    model.eval()
+    return model

@@ -1,0 +1,259 @@
+"""The optimisers on synthetic problems: bounds, budgets, rollouts, seeds, resume."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from codesign.bo import (
+    BOConfig,
+    GAConfig,
+    MTBOConfig,
+    OptimizationResult,
+    RandomSearchConfig,
+    SyntheticMultiTaskProblem,
+    optimize,
+)
+from codesign.spaces import Constraint, DesignSpace, Parameter
+
+BUDGETS = {"mtbo": 4, "bo": 5, "ga": 3, "random": 4}
+
+
+def _config(method: str, fast_mtbo: MTBOConfig, n_task_points: int = 3):
+    return {
+        "mtbo": fast_mtbo,
+        "bo": BOConfig(n_init=3, n_task_points=n_task_points, score_raw_samples=64),
+        "ga": GAConfig(n_task_points=n_task_points),
+        "random": RandomSearchConfig(n_task_points=n_task_points),
+    }[method]
+
+
+def _pairs_per_iteration(method: str, n_tasks: int, population: int = 4) -> int:
+    return {"mtbo": 1, "bo": n_tasks, "ga": population * n_tasks, "random": n_tasks}[
+        method
+    ]
+
+
+@pytest.mark.parametrize("method", ["mtbo", "bo", "ga", "random"])
+@pytest.mark.parametrize("kind", ["finite2", "continuous"])
+def test_bounds_budget_and_rollouts(method, kind, fast_mtbo, request) -> None:
+    problem = request.getfixturevalue(kind)
+    budget = BUDGETS[method]
+    result = optimize(
+        problem,
+        method,
+        budget=budget,
+        beta=0.5,
+        seed=1,
+        config=_config(method, fast_mtbo),
+    )
+    assert len(result.iterations) == budget
+    n_tasks = 2 if problem.task_space.is_finite else 3
+    per_iter = _pairs_per_iteration(method, n_tasks) * problem.rollouts_per_pair
+    assert [r.rollouts for r in result.iterations] == [per_iter] * budget
+    assert result.rollouts_total.tolist() == [per_iter * (i + 1) for i in range(budget)]
+    assert problem.rollouts_used == result.rollouts_total[-1]
+    for r in result.iterations:
+        assert all(problem.design_space.contains(d) for d in r.designs)
+        assert all(problem.task_space.validate(t) == t for t in r.tasks)
+        assert problem.design_space.contains(r.best_design)
+        assert r.test_success == pytest.approx(problem.test_success(r.best_design))
+        assert np.isfinite(r.best_value) and r.wall_time_s >= 0.0
+    if method == "mtbo" and problem.task_space.is_finite:
+        # Sobol initial pairs are stratified over the tasks.
+        assert sorted(r.tasks[0] for r in result.iterations[:2]) == [0, 1]
+
+
+@pytest.mark.parametrize("method", ["mtbo", "bo", "ga", "random"])
+def test_same_seed_same_history_other_seed_other_history(
+    method, fast_mtbo, finite2
+) -> None:
+    config = _config(method, fast_mtbo)
+    budget = BUDGETS[method]
+    a = optimize(finite2, method, budget=budget, beta=1.0, seed=3, config=config)
+    b = optimize(finite2, method, budget=budget, beta=1.0, seed=3, config=config)
+    c = optimize(finite2, method, budget=budget, beta=1.0, seed=4, config=config)
+    assert a.comparable() == b.comparable()
+    assert a.iterations[0].designs != c.iterations[0].designs
+
+
+class _Killed(Exception):
+    pass
+
+
+@pytest.mark.parametrize("method", ["mtbo", "bo", "ga", "random"])
+def test_resume_after_a_kill_reaches_the_uninterrupted_history(
+    method, fast_mtbo, finite2, tmp_path
+) -> None:
+    config = _config(method, fast_mtbo)
+    budget = BUDGETS[method] + 1
+    full = optimize(finite2, method, budget=budget, beta=0.0, seed=7, config=config)
+
+    def kill_after_two(record, result) -> None:
+        if record.iteration == 1:
+            raise _Killed
+
+    path = tmp_path / "run.json"
+    with pytest.raises(_Killed):
+        optimize(
+            finite2,
+            method,
+            budget=budget,
+            beta=0.0,
+            seed=7,
+            config=config,
+            out_path=path,
+            callback=kill_after_two,
+        )
+    assert len(OptimizationResult.load(path).iterations) == 2
+    fresh = SyntheticMultiTaskProblem.finite(n_tasks=2, dim=2, noise_std=0.01)
+    resumed = optimize(
+        fresh,
+        method,
+        budget=budget,
+        beta=0.0,
+        seed=7,
+        config=config,
+        out_path=path,
+        resume=True,
+    )
+    assert resumed.comparable() == full.comparable()
+    assert OptimizationResult.load(path).comparable() == full.comparable()
+    # The new problem object was charged only for the iterations run after the kill.
+    per_iter = full.iterations[0].rollouts
+    assert fresh.rollouts_used == per_iter * (budget - 2)
+
+
+def test_result_file_is_json_with_metadata_and_no_temp_files(
+    fast_mtbo, finite2, tmp_path
+) -> None:
+    path = tmp_path / "sub" / "mtbo.json"
+    seen = []
+    optimize(
+        finite2,
+        "mtbo",
+        budget=3,
+        beta=0.5,
+        seed=0,
+        config=fast_mtbo,
+        out_path=path,
+        callback=lambda rec, res: seen.append((rec.iteration, len(res.iterations))),
+    )
+    assert seen == [(0, 1), (1, 2), (2, 3)]
+    data = json.loads(path.read_text())
+    assert data["method"] == "mtbo" and data["seed"] == 0 and data["beta"] == 0.5
+    assert data["config"]["rank"] == fast_mtbo.rank
+    assert data["versions"]["botorch"] == "0.18.1"
+    assert data["problem"]["task_space"]["names"] == ["task0", "task1"]
+    assert "hyperparameters" in data["iterations"][-1]["info"]
+    assert [p.name for p in path.parent.iterdir()] == ["mtbo.json"]
+
+
+def test_resume_refuses_a_different_run(fast_mtbo, finite2, tmp_path) -> None:
+    path = tmp_path / "run.json"
+    optimize(finite2, "ga", budget=2, beta=1.0, seed=0, out_path=path)
+    with pytest.raises(ValueError, match="seed differ"):
+        optimize(finite2, "ga", budget=3, beta=1.0, seed=1, out_path=path, resume=True)
+    with pytest.raises(ValueError, match="method"):
+        optimize(
+            finite2, "random", budget=3, beta=1.0, seed=0, out_path=path, resume=True
+        )
+
+
+def _regret_at(result, problem, beta: float, evaluations: int) -> float:
+    ev = result.evaluations_total
+    i = int(np.searchsorted(ev, evaluations, side="right")) - 1
+    return problem.regret(result.best_designs[i], beta)
+
+
+def _evaluations_to(result, problem, beta: float, target: float) -> float:
+    regrets = [problem.regret(d, beta) for d in result.best_designs]
+    hits = [
+        n for n, r in zip(result.evaluations_total, regrets, strict=True) if r <= target
+    ]
+    return float(hits[0]) if hits else np.inf
+
+
+def test_mtbo_beats_random_search_and_reaches_regret_before_the_ga(
+    fast_mtbo, finite2
+) -> None:
+    # 18 evaluated pairs each: 18 MTBO iterations, 9 random designs x 2 tasks; the
+    # stated regret is 0.1 (the optimum is 0.64, a random design's median regret 0.48).
+    beta, n_eval, target = 1.0, 18, 0.1
+    mtbo_regret, random_regret, mtbo_n, ga_n = [], [], [], []
+    for seed in range(3):
+        m = optimize(
+            finite2, "mtbo", budget=n_eval, beta=beta, seed=seed, config=fast_mtbo
+        )
+        r = optimize(finite2, "random", budget=n_eval // 2, beta=beta, seed=seed)
+        g = optimize(finite2, "ga", budget=25, beta=beta, seed=seed)
+        mtbo_regret.append(_regret_at(m, finite2, beta, n_eval))
+        random_regret.append(_regret_at(r, finite2, beta, n_eval))
+        mtbo_n.append(_evaluations_to(m, finite2, beta, target))
+        ga_n.append(_evaluations_to(g, finite2, beta, target))
+    assert np.mean(mtbo_regret) < np.mean(random_regret)
+    assert all(np.isfinite(mtbo_n)), mtbo_n
+    assert np.mean(mtbo_n) < np.mean(ga_n), (mtbo_n, ga_n)
+
+
+def test_ax_bo_maximises() -> None:
+    # In 1-D the best design is interior (u = 0.65) and the worst at the box ends:
+    # a sign error would drive the proposals to the ends.
+    problem = SyntheticMultiTaskProblem.finite(n_tasks=2, dim=1)
+    result = optimize(
+        problem, "bo", budget=10, beta=1.0, seed=0, config=BOConfig(n_init=3)
+    )
+    values = np.array([r.info["value"] for r in result.iterations])
+    _, v_opt = problem.optimal_design(1.0)
+    assert values.max() >= v_opt - 0.02
+    assert values[3:].mean() > values[:3].mean()
+    assert problem.regret(result.final_design, 1.0) < 0.02
+
+
+def test_ax_default_acquisition_runs(finite2) -> None:
+    result = optimize(
+        finite2,
+        "bo",
+        budget=4,
+        beta=1.0,
+        seed=0,
+        config=BOConfig(acquisition="default"),
+    )
+    assert len(result.iterations) == 4
+
+
+def test_mtbo_count_rule_and_per_task_search(fast_mtbo, finite5) -> None:
+    from dataclasses import replace
+
+    config = replace(fast_mtbo, lambda_rule="count", task_search="per_task", n_init=3)
+    result = optimize(finite5, "mtbo", budget=4, beta=0.0, seed=0, config=config)
+    lam = np.array(result.iterations[-1].info["lambdas"])
+    assert lam.shape == (5,) and np.all(lam > 0)
+    # The last step's weights come from the 3 pairs before it: the two unseen tasks
+    # get the largest weight, the seen ones a smaller one.
+    counts = np.bincount([r.tasks[0] for r in result.iterations[:3]], minlength=5)
+    assert np.all(lam[counts == 0] == lam.max())
+    assert np.all(lam[counts > 0] < lam.max())
+    assert result.iterations[-1].info["source"] == "acquisition"
+
+
+def test_constrained_design_space_is_respected(fast_mtbo) -> None:
+    space = DesignSpace(
+        [Parameter("a", 0.0, 1.0), Parameter("b", 0.0, 1.0)],
+        [Constraint("a_plus_b_below_1", lambda d: 1.0 - d[0] - d[1])],
+    )
+    problem = SyntheticMultiTaskProblem.finite(2, 2, design_space=space)
+    for method, budget in (("mtbo", 4), ("ga", 4)):
+        result = optimize(
+            problem,
+            method,
+            budget=budget,
+            beta=1.0,
+            seed=0,
+            config=(fast_mtbo if method == "mtbo" else None),
+        )
+        designs, _, _ = result.all_pairs()
+        assert np.all(designs.sum(-1) <= 1.0 + 1e-12)
+        assert np.all(result.best_designs.sum(-1) <= 1.0 + 1e-12)
