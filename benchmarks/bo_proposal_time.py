@@ -11,7 +11,8 @@ at 200 observations and 5 tasks.
 the classic ICM (``SingleTaskGP`` with ``RBF(design) * IndexKernel(task)``) at 50
 points: fit time, log likelihood per datum and held-out RMSE against the true function.
 
-Run: ``python benchmarks/bo_proposal_time.py [--dim 3] [--reps 3] [--threads 1]``
+Run: ``python benchmarks/bo_proposal_time.py [--dim 3] [--reps 3] [--threads 1]
+[--task-search enumerate|per_task] [--compare-kernels] [--smoke]``
 """
 
 from __future__ import annotations
@@ -41,7 +42,13 @@ def _data(problem: SyntheticMultiTaskProblem, n: int, seed: int):
     return X, torch.tensor(scores, dtype=torch.float64).unsqueeze(-1)
 
 
-def proposal_times(dim: int, reps: int, config: MTBOConfig) -> None:
+def proposal_times(
+    dim: int,
+    reps: int,
+    config: MTBOConfig,
+    sizes: tuple[int, ...] = (50, 200, 500),
+    task_counts: tuple[int, ...] = (2, 5),
+) -> None:
     print(
         f"MTBO proposal time, dim={dim}, task_search={config.task_search}, "
         f"warm_fit_maxiter={config.warm_fit_maxiter}, "
@@ -50,9 +57,9 @@ def proposal_times(dim: int, reps: int, config: MTBOConfig) -> None:
         f"torch threads={torch.get_num_threads()}; median of {reps} (runs)"
     )
     print("tasks    n | warm fit | acquisition | rho argmax | proposal | cold fit")
-    for n_tasks in (2, 5):
+    for n_tasks in task_counts:
         problem = SyntheticMultiTaskProblem.finite(n_tasks, dim, noise_std=0.02)
-        for n in (50, 200, 500):
+        for n in sizes:
             rows = []
             for rep in range(reps):
                 X, Y = _data(problem, n + 1, seed=rep)
@@ -169,6 +176,9 @@ def main() -> None:
         "--task-search", choices=("enumerate", "per_task"), default=None
     )
     parser.add_argument("--compare-kernels", action="store_true")
+    parser.add_argument(
+        "--smoke", action="store_true", help="2 tasks, 20 points, 1 rep"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore")
@@ -178,6 +188,9 @@ def main() -> None:
     config = MTBOConfig()
     if args.task_search is not None:
         config = MTBOConfig(task_search=args.task_search)
+    if args.smoke:
+        proposal_times(args.dim, 1, config, sizes=(20,), task_counts=(2,))
+        return
     proposal_times(args.dim, args.reps, config)
 
 

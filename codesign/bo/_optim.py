@@ -15,7 +15,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 from botorch.acquisition.acquisition import AcquisitionFunction
-from botorch.exceptions.warnings import OptimizationWarning
+from botorch.exceptions.warnings import BadInitialCandidatesWarning, OptimizationWarning
 from botorch.optim import optimize_acqf
 from torch import Tensor
 
@@ -77,6 +77,9 @@ def optimize_feasible(
     with warnings.catch_warnings():
         # BoTorch retries failed restarts itself; one line in the log is enough.
         warnings.simplefilter("ignore", OptimizationWarning)
+        # Raised when every raw sample scores the same (e.g. a flat early model);
+        # BoTorch then starts from random points, which is what we want.
+        warnings.simplefilter("ignore", BadInitialCandidatesWarning)
         warnings.filterwarnings(
             "ignore", message="Optimization failed", category=RuntimeWarning
         )

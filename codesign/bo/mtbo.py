@@ -478,11 +478,12 @@ def run_mtbo(
     for i in range(len(result.iterations), budget):
         start = time.perf_counter()
         with torch_seed(child_seed(seed, STREAM_ITERATION, i)):
-            if i < len(init_designs) or model is None:
+            if i < len(init_designs):
                 design, task = init_designs[i], init_tasks[i]
                 info: dict[str, Any] = {"source": "sobol"}
                 t_acq = 0.0
             else:
+                assert model is not None  # fitted after every evaluation
                 X = _model_inputs(problem, np.stack(designs_l), tasks_l)
                 t0 = time.perf_counter()
                 design, task, info = _propose(problem, config, model, X, seed, i)

@@ -170,11 +170,12 @@ class DesignProblem(abc.ABC):
             raise ValueError("designs must be a sequence of designs; wrap one as [d]")
         else:
             rows = list(designs)
-        task_list = (
-            list(np.asarray(tasks).tolist())
-            if isinstance(tasks, np.ndarray)
-            else ([tasks] if isinstance(tasks, str) else list(tasks))
-        )
+        if isinstance(tasks, str) or np.ndim(tasks) != 1:
+            raise ValueError(
+                f"tasks must be a sequence with one task per design, got {tasks!r}; "
+                "wrap a single task as [task]"
+            )
+        task_list = list(tasks.tolist() if isinstance(tasks, np.ndarray) else tasks)
         if not rows:
             raise ValueError("evaluate needs at least one (design, task) pair")
         if len(rows) != len(task_list):

@@ -44,6 +44,8 @@ def test_bad_input_raises_and_charges_nothing(finite2) -> None:
         finite2.evaluate([good, good], [0])
     with pytest.raises(ValueError, match="wrap a single design"):
         finite2.evaluate(good, [0])
+    with pytest.raises(ValueError, match="wrap a single task"):
+        finite2.evaluate([good], "task0")
     with pytest.raises(ValueError, match="at least one"):
         finite2.evaluate([], [])
     assert finite2.rollouts_used == 0
