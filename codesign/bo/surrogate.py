@@ -11,10 +11,13 @@ well-conditioned unit box too.
   ``PositiveIndexKernel`` task covariance of the given rank, one noise per task,
   ``Standardize``), told about every task (``all_tasks``) so that a task without data
   is still predicted. Chosen over the classic ``IndexKernel`` ICM (a ``SingleTaskGP``
-  with ``RBF(design) * IndexKernel(task)``) after measuring both: equal cost once the
-  fit is capped, equal or lower held-out error (0.056 against 0.085 RMSE at 5 tasks,
-  3-D, rank 1), and positive task correlations are what correlated tasks of one
-  policy give (see ``benchmarks/bo_proposal_time.py --compare-kernels``).
+  with ``RBF(design) * IndexKernel(task)``) after measuring both
+  (``benchmarks/bo_proposal_time.py --compare-kernels``: 3-D designs, 50 points, rank
+  1, fits capped at 200 iterations, mean of 3 seeds): similar fit time (1.0 s against
+  1.05 s at 5 tasks) and training log likelihood (-0.84 against -0.81 per point), lower
+  held-out error (RMSE 0.036 against 0.046 at 2 tasks, 0.057 against 0.065 at 5), one
+  noise level per task, and positive task correlations, which is what tasks scored by
+  one policy give.
 * Interval H: ``SingleTaskGP`` over the joint input (ARD RBF, so the task lengthscale
   plays the part of the task correlation) with ``Standardize``.
 
