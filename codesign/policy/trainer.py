@@ -282,7 +282,11 @@ def _train(
         env,
         sampler_module,
         frames_per_batch=fpb,
-        total_frames=max(1, n_batches - batch0) * fpb,
+        # One batch more than consumed: TorchRL shuts the collector (and its env)
+        # down before yielding the last batch, and the final checkpoint still needs
+        # the envs. The loop below stops after `n_batches`; the extra one is never
+        # collected.
+        total_frames=(max(1, n_batches - batch0) + 1) * fpb,
         auto_register_policy_transforms=False,
     )
     if saved is not None:

@@ -217,3 +217,12 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path: Path) -> None:
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["ck.pt"]
     assert os.path.getsize(path) > 0
+
+
+def test_two_env_workers_train_identically(
+    smoke_run: Path, tmp_path: Path, smoke_config
+) -> None:  # type: ignore[no-untyped-def]
+    """Sharding the sub-envs over worker processes changes nothing but speed."""
+    train(smoke_config(n_workers=2), tmp_path / "w2", progress=False)
+    pa, pb = _params(smoke_run / "policy.pt"), _params(tmp_path / "w2" / "policy.pt")
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
