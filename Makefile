@@ -4,7 +4,7 @@ VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup demo scripted test lint bench clean
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
@@ -15,7 +15,10 @@ $(STAMP): pyproject.toml constraints.txt
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/codesign demo --out out/demo
+	$(BIN)/codesign optimize VPush --method mtbo --budget 30 --out out/demo
+
+scripted: $(STAMP)
+	$(BIN)/codesign demo --out out/scripted
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

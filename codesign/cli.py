@@ -4,7 +4,9 @@ Subcommands (``codesign <cmd> --help`` for each):
 
 * ``demo``: the scripted controllers on the environments, with rendered frames;
 * ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
-* ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair.
+* ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair;
+* ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
+* ``ship RUN --name NAME``: copy a trained policy into the package with a model card.
 
 The CLI holds no logic of its own: it parses, calls the library, and prints.
 """
@@ -160,6 +162,46 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- optimize --------------------------------------------------------------------
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from codesign.experiments.design import optimize_design
+
+    env_id = resolve_env_id(args.env)
+    out = Path(args.out or f"runs/optimize/{env_id.split('/')[-1]}")
+    result = optimize_design(
+        env_id,
+        args.method,
+        policy=args.policy,
+        budget=args.budget,
+        w=args.w,
+        beta=args.beta,
+        sigma=args.sigma,
+        seed=args.seed,
+        n_rollouts=args.n_rollouts,
+        test_rollouts=args.test_rollouts,
+        out_dir=out,
+        resume=args.resume,
+        progress=not args.quiet,
+    )
+    last = result.iterations[-1]
+    names = result.problem["design_space"]["parameters"]
+    summary = {
+        "env_id": env_id,
+        "method": result.method,
+        "best_design": {
+            p["name"]: v for p, v in zip(names, last.best_design, strict=True)
+        },
+        "rho_beta": last.best_value,
+        "test_success": last.test_success,
+        "rollouts": last.rollouts_total,
+        "iterations": len(result.iterations),
+        "result": str(out / f"{result.method}-seed{result.seed}.json"),
+        "plot": str(out / f"{result.method}-seed{result.seed}.png"),
+    }
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
 # -- ship ------------------------------------------------------------------------
 def _cmd_ship(args: argparse.Namespace) -> int:
     from codesign.policy.model_card import ship_policy
@@ -229,6 +271,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stochastic", action="store_true", help="sample actions")
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser("optimize", help="optimise a tool design with a frozen policy")
+    p.add_argument("env", help="environment, e.g. VPush")
+    p.add_argument("--method", default="mtbo", choices=["mtbo", "bo", "ga", "random"])
+    p.add_argument("--budget", type=int, help="iterations (default: the paper's)")
+    p.add_argument("--w", type=float, help="weight of success in S_w (default: env's)")
+    p.add_argument("--beta", type=float, default=1.0, help="design-score weight β")
+    p.add_argument("--sigma", type=float, help="disturbance σ_ε (default: the paper's)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--policy", help="checkpoint (default: the shipped policy)")
+    p.add_argument("--n-rollouts", type=int, help="rollouts per evaluated pair")
+    p.add_argument("--test-rollouts", type=int, help="rollouts per test of d_i*")
+    p.add_argument("--out", help="output folder (default runs/optimize/<Env>)")
+    p.add_argument("--resume", action="store_true", help="continue a saved run")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_optimize)
 
     p = sub.add_parser(
         "ship",

@@ -1,0 +1,264 @@
+"""Design optimisation with a frozen policy: the one place envs, policy, evaluator and
+optimiser are wired together (Algorithm 1, lines 8–15).
+
+* :class:`PolicyDesignProblem` presents a :class:`~codesign.policy.PolicyEvaluator` to
+  :mod:`codesign.bo` as a :class:`~codesign.bo.DesignProblem`: one evaluated pair is N
+  rollouts and returns S_w; the test success of a design comes from separate rollouts
+  over tasks from H and is not charged.
+* :func:`optimize_design` is the package's entry point (re-exported as
+  ``codesign.optimize_design``): environment in, optimised design out, with the shipped
+  policy when the user brings none.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from codesign.bo import (
+    METHODS,
+    DesignProblem,
+    MTBOConfig,
+    OptimizationResult,
+    check_fraction,
+    optimize,
+)
+from codesign.bo.problem import Task
+from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+__all__ = ["PAPER_SETTINGS", "PaperSettings", "PolicyDesignProblem", "optimize_design"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PaperSettings:
+    """Per-environment defaults of the design optimisation (reference-notes §8–§10).
+
+    Attributes:
+        n_rollouts: Rollouts N behind one evaluated pair (the reference's
+            rollouts per query: Catch 15, VPush 15, Panda 20, Scoop 10).
+        test_rollouts: Rollouts behind the test success of each d_i* (25).
+        iterations: The reference's MTBO iterations (50, Scoop 30).
+        w: Weight of success in S_w for the w < 1 runs. The reference scored
+            q_suc + c·q_rob with robustness terms that reached about the size of the
+            success term (Catch, VPush, Scoop), about a fifth of it for Panda; with
+            q_rob normalised to [0, 1] that is w ≈ 0.5 and w ≈ 0.8.
+    """
+
+    n_rollouts: int
+    test_rollouts: int
+    iterations: int
+    w: float
+
+
+PAPER_SETTINGS: dict[str, PaperSettings] = {
+    "codesign/Catch-v0": PaperSettings(15, 25, 50, 0.5),
+    "codesign/VPush-v0": PaperSettings(15, 25, 50, 0.5),
+    "codesign/PandaUPush-v0": PaperSettings(20, 25, 50, 0.8),
+    "codesign/Scoop-v0": PaperSettings(10, 25, 30, 0.5),
+}
+
+
+class PolicyDesignProblem(DesignProblem):
+    """A frozen universal policy as the black-box design problem of :mod:`codesign.bo`.
+
+    Args:
+        evaluator: Scores pairs with N rollouts each (its ``w``, σ_ε and seed).
+        test_rollouts: Rollouts behind :meth:`test_success` (not charged).
+    """
+
+    def __init__(self, evaluator: PolicyEvaluator, *, test_rollouts: int = 25) -> None:
+        super().__init__(rollouts_per_pair=evaluator.n_rollouts, w=evaluator.w)
+        if test_rollouts < 1:
+            raise ValueError(f"test_rollouts must be >= 1, got {test_rollouts}")
+        self.evaluator = evaluator
+        self.design_space = evaluator.design_space
+        self.task_space = evaluator.task_space
+        self.test_rollouts = int(test_rollouts)
+        self._test_cache: dict[bytes, float] = {}
+
+    @property
+    def name(self) -> str:
+        return f"PolicyDesignProblem[{self.evaluator.env_id}]"
+
+    def describe(self) -> dict[str, Any]:
+        out = super().describe()
+        ev = self.evaluator
+        out.update(
+            env_id=ev.env_id,
+            sigma=ev.sigma,
+            evaluator_seed=ev.seed,
+            deterministic_actions=ev.deterministic,
+            test_rollouts=self.test_rollouts,
+            policy_source=ev.policy.source,
+            policy_frames=ev.policy.frames,
+        )
+        return out
+
+    def _evaluate(
+        self, designs: np.ndarray, tasks: tuple[Task, ...]
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        scores = self.evaluator.evaluate(list(zip(designs, tasks, strict=True)))
+        return (
+            np.array([s.score for s in scores]),
+            np.array([s.score_se for s in scores]),
+        )
+
+    def test_success(self, design: Any) -> float:
+        # Test rollouts are seeded by design-independent streams (common random
+        # numbers), so the test success of a design is a deterministic function of it:
+        # cache it, d_i* often stays the same for several iterations.
+        d = self.design_space.validate(design)
+        key = d.tobytes()
+        if key not in self._test_cache:
+            rate, _ = self.evaluator.test_success(d, n=self.test_rollouts)
+            self._test_cache[key] = rate
+        return self._test_cache[key]
+
+
+def _resolve_policy(
+    env_id: str, policy: UniversalPolicy | str | Path | None
+) -> UniversalPolicy:
+    if policy is None:
+        return UniversalPolicy.pretrained(env_id)
+    if not isinstance(policy, UniversalPolicy):
+        policy = UniversalPolicy.load(policy)
+    if policy.env_id != env_id:
+        raise ValueError(
+            f"the policy was trained on {policy.env_id!r}, not {env_id!r}; pass a "
+            f"policy for {env_id!r} or leave policy=None for the shipped one"
+        )
+    return policy
+
+
+def optimize_design(
+    env: str,
+    method: str = "mtbo",
+    *,
+    policy: UniversalPolicy | str | Path | None = None,
+    budget: int | None = None,
+    w: float | None = None,
+    beta: float = 1.0,
+    sigma: float | None = None,
+    seed: int = 0,
+    n_rollouts: int | None = None,
+    test_rollouts: int | None = None,
+    out_dir: str | Path | None = None,
+    resume: bool = False,
+    config: Any = None,
+    progress: bool = False,
+    deterministic: bool = True,
+    n_envs: int = 32,
+) -> OptimizationResult:
+    """Optimise the tool design of an environment with a frozen universal policy.
+
+    Args:
+        env: Environment, e.g. ``"VPush"`` or ``"codesign/VPush-v0"``.
+        method: ``"mtbo"`` (the paper's multi-task BO), ``"bo"`` (Ax BO on the task
+            mean), ``"ga"`` (genetic algorithm) or ``"random"``.
+        policy: A :class:`UniversalPolicy` or checkpoint path; ``None`` uses the policy
+            shipped with codesign for ``env``.
+        budget: Optimiser iterations (see :func:`codesign.bo.optimize`); default the
+            paper's (:data:`PAPER_SETTINGS`).
+        w: Weight of success in S_w = w·q_suc + (1 − w)·q_rob, in [0, 1]; default the
+            env's w < 1 setting. ``w=1`` scores success only.
+        beta: Design-score weight β ∈ [0, 1] for d_i* (1: task mean, 0: worst task).
+        sigma: Disturbance σ_ε during evaluation; ``None`` is the paper's value.
+        seed: Seed of the optimiser and of the evaluator's rollouts.
+        n_rollouts: Rollouts N per evaluated pair (default: the paper's).
+        test_rollouts: Rollouts behind the test success of each d_i* (default 25).
+        out_dir: Folder for ``<method>-seed<seed>.json`` (written after every
+            iteration) and a plot; ``None`` saves nothing.
+        resume: Continue the run saved in ``out_dir``.
+        config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``...).
+        progress: Draw a progress bar.
+        deterministic: Mean policy actions (default) or sampled ones.
+        n_envs: Environments the evaluator steps in lockstep.
+
+    Returns:
+        The :class:`~codesign.bo.OptimizationResult` (``result.final_design`` is d*).
+
+    Raises:
+        ValueError: an unknown env or method, w or β outside [0, 1], a budget < 1, a
+            policy for another env — each message says what to pass instead.
+        FileNotFoundError: ``policy=None`` for an env without a shipped policy.
+    """
+    from codesign.cli import resolve_env_id
+
+    try:
+        env_id = resolve_env_id(env)
+    except SystemExit as exc:
+        raise ValueError(str(exc)) from None
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; choose one of {sorted(METHODS)}")
+    settings = PAPER_SETTINGS.get(env_id, PaperSettings(15, 25, 50, 0.5))
+    w = settings.w if w is None else check_fraction("w", w)
+    beta = check_fraction("beta", beta)
+    budget = settings.iterations if budget is None else budget
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise ValueError(f"budget must be an integer >= 1 (iterations), got {budget!r}")
+    pol = _resolve_policy(env_id, policy)
+    evaluator = PolicyEvaluator(
+        pol,
+        env_id,
+        n_rollouts=n_rollouts or settings.n_rollouts,
+        w=w,
+        sigma=sigma,
+        seed=seed,
+        deterministic=deterministic,
+        n_envs=n_envs,
+    )
+    problem = PolicyDesignProblem(
+        evaluator, test_rollouts=test_rollouts or settings.test_rollouts
+    )
+    out_path = None
+    if out_dir is not None:
+        out_path = Path(out_dir) / f"{method}-seed{seed}.json"
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+    callback, bar = None, None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=budget, unit="it", desc=f"{method} {env_id.split('/')[-1]}")
+
+        def callback(record: Any, result: OptimizationResult) -> None:
+            bar.n = len(result.iterations)
+            best = record.best_value
+            bar.set_postfix(
+                rollouts=record.rollouts_total,
+                rho=f"{best:.3f}" if best is not None and math.isfinite(best) else "-",
+                test=f"{record.test_success:.2f}",
+            )
+            bar.refresh()
+
+    if config is None and method == "mtbo":
+        # Task-specific exploration weights (the paper's λ_h): the count rule explores
+        # the tasks seen least; equal weights would reduce Θ to plain UCB.
+        config = MTBOConfig(lambda_rule="count")
+    try:
+        result = optimize(
+            problem,
+            method,
+            budget=budget,
+            beta=beta,
+            seed=seed,
+            out_path=out_path,
+            resume=resume,
+            config=config,
+            callback=callback,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        evaluator.close()
+    if out_path is not None:
+        from codesign.experiments.plots import plot_optimization
+
+        plot_optimization(result, out_path.with_suffix(".png"))
+    return result

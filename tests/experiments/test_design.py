@@ -1,0 +1,96 @@
+"""optimize_design: the package entry point, wired to the shipped VPush policy."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import codesign
+from codesign.bo import OptimizationResult
+from codesign.experiments import PolicyDesignProblem
+from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+SMALL = {"n_rollouts": 2, "test_rollouts": 2, "n_envs": 4}
+
+
+def test_policy_problem_charges_and_caches() -> None:
+    ev = PolicyEvaluator(UniversalPolicy.pretrained("codesign/VPush-v0"), n_rollouts=3,
+                         w=0.5)
+    problem = PolicyDesignProblem(ev, test_rollouts=4)
+    res = problem.evaluate(np.array([[1.0], [2.0]]), ["circle", 1])
+    assert res.rollouts == 6 and problem.rollouts_used == 6 and ev.rollouts == 6
+    assert res.scores.shape == (2,) and res.stderr is not None
+    assert ((0 <= res.scores) & (res.scores <= 1)).all()
+    t = problem.test_success([1.5])
+    assert problem.test_success([1.5]) == t and ev.test_rollouts == 4  # cached
+    assert problem.rollouts_used == 6  # tests are not charged
+    assert problem.describe()["env_id"] == "codesign/VPush-v0"
+    ev.close()
+
+
+def test_optimize_design_runs_saves_and_resumes(tmp_path: Path) -> None:
+    a = codesign.optimize_design("VPush", "mtbo", budget=3, seed=1, out_dir=tmp_path,
+                                 **SMALL)
+    assert len(a.iterations) == 3
+    assert a.iterations[-1].rollouts_total == 3 * SMALL["n_rollouts"]
+    saved = OptimizationResult.load(tmp_path / "mtbo-seed1.json")
+    assert saved.comparable() == a.comparable()
+    assert (tmp_path / "mtbo-seed1.png").stat().st_size > 1000
+    b = codesign.optimize_design("VPush", "mtbo", budget=5, seed=1, out_dir=tmp_path,
+                                 resume=True, **SMALL)
+    c = codesign.optimize_design("VPush", "mtbo", budget=5, seed=1, **SMALL)
+    assert b.comparable() == c.comparable()
+    lo, hi = 3.1415926 / 12, 11 * 3.1415926 / 12
+    assert all(lo - 1e-6 <= d[0] <= hi + 1e-6 for r in b.iterations for d in r.designs)
+
+
+def test_ga_and_bo_charge_every_task() -> None:
+    for method in ("ga", "bo"):
+        res = codesign.optimize_design("VPush", method, budget=2, seed=0, **SMALL)
+        per_iter = [r.rollouts for r in res.iterations]
+        assert all(r % (2 * SMALL["n_rollouts"]) == 0 for r in per_iter), (method, per_iter)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"env": "Pong"}, "unknown environment"),
+        ({"method": "cmaes"}, "unknown method"),
+        ({"w": 1.5}, "w = 1.5 is outside"),
+        ({"beta": -0.1}, "beta"),
+        ({"budget": 0}, "budget"),
+        ({"policy": "CATCH"}, "trained on"),
+    ],
+)
+def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:
+    args = {"env": "VPush", "method": "mtbo", "budget": 1, **kwargs}
+    if args.get("policy") == "CATCH":
+        # a checkpoint for another env
+        from codesign.policy import preset, train
+
+        run = tmp_path / "catch"
+        train(preset("codesign/Catch-v0", "smoke", torch_threads=1), run, progress=False)
+        args["policy"] = run / "policy.pt"
+    env, method = args.pop("env"), args.pop("method")
+    with pytest.raises(ValueError, match=match):
+        codesign.optimize_design(env, method, **args)
+
+
+def test_cli_optimize(tmp_path: Path) -> None:
+    res = subprocess.run(
+        [sys.executable, "-m", "codesign.cli", "optimize", "VPush", "--budget", "2",
+         "--n-rollouts", "2", "--test-rollouts", "2", "--out", str(tmp_path), "--quiet"],
+        capture_output=True, text=True, timeout=600,
+        env=dict(os.environ, PYTHONWARNINGS="ignore"),
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    summary = json.loads(res.stdout[res.stdout.index("{"):])
+    assert set(summary["best_design"]) == {"alpha3"}
+    assert summary["iterations"] == 2 and summary["rollouts"] == 4
+    assert Path(summary["plot"]).exists()

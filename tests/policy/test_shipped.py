@@ -1,0 +1,47 @@
+"""The policies shipped inside the package reproduce their model cards."""
+
+from __future__ import annotations
+
+import json
+import math
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from codesign.envs import ENV_IDS
+from codesign.policy import UniversalPolicy
+from codesign.policy.model_card import random_pair_success
+from codesign.policy.universal import pretrained_path
+
+CARDS = sorted(Path(str(resources.files("codesign") / "policies")).glob("*.json"))
+
+
+@pytest.mark.parametrize("card_path", CARDS, ids=[p.stem for p in CARDS])
+def test_shipped_policy_reproduces_its_card(card_path: Path) -> None:
+    card = json.loads(card_path.read_text())
+    policy = UniversalPolicy.pretrained(card["env_id"])
+    assert policy.frames == card["frames"]
+    measured = card["random_pair_success"]
+    n = min(60, measured["n"])
+    again = random_pair_success(policy, n, seed=measured["seed"])
+    assert again.sigma == measured["sigma"]
+    band = 2.0 * math.sqrt(measured["se"] ** 2 + again.se**2)
+    assert abs(again.rate - measured["rate"]) <= band, (again, measured)
+
+
+def test_card_files_are_complete() -> None:
+    assert CARDS, "no shipped policy found"
+    for card_path in CARDS:
+        card = json.loads(card_path.read_text())
+        for key in ("command", "frames", "seed", "wall_time_s", "versions"):
+            assert key in card
+        assert card_path.with_suffix(".md").exists()
+        assert (card_path.parent / card["file"]).exists()
+
+
+def test_missing_shipped_policy_says_what_to_do() -> None:
+    missing = [e for e in ENV_IDS if not pretrained_path(e).exists()]
+    for env_id in missing:
+        with pytest.raises(FileNotFoundError, match="codesign train"):
+            UniversalPolicy.pretrained(env_id)
