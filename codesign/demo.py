@@ -12,13 +12,14 @@ import json
 import logging
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 from PIL import Image
 
-from codesign.envs import ENV_IDS
+from codesign.envs import ENV_IDS, env_class
+from codesign.envs.base import CodesignEnv
 
 __all__ = ["run_demo", "scripted_success_rate"]
 
@@ -37,7 +38,7 @@ def scripted_success_rate(
     env = gym.make(
         env_id, disable_env_checker=True, disturbance_sigma=disturbance_sigma
     )
-    base = env.unwrapped
+    base = cast(CodesignEnv, env.unwrapped)
     ctrl = base.scripted_controller()
     wins = 0
     try:
@@ -56,18 +57,18 @@ def scripted_success_rate(
 
 def _record(env_id: str, seed: int, every: int = 4) -> list[np.ndarray]:
     env = gym.make(env_id, disable_env_checker=True, render_mode="rgb_array")
-    base = env.unwrapped
+    base = cast(CodesignEnv, env.unwrapped)
     ctrl = base.scripted_controller()
     env.reset(seed=seed)
     ctrl.reset(base)
-    frames = [env.render()]
+    frames = [cast(np.ndarray, env.render())]
     step = 0
     try:
         while True:
             _, _, terminated, truncated, _ = env.step(ctrl.act(base))
             step += 1
             if step % every == 0 or terminated or truncated:
-                frames.append(env.render())
+                frames.append(cast(np.ndarray, env.render()))
             if terminated or truncated:
                 break
     finally:
@@ -108,11 +109,10 @@ def run_demo(
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {}
     for env_id in env_ids or ENV_IDS:
-        probe = gym.make(env_id, disable_env_checker=True)
-        tasks = probe.unwrapped.task_space.grid(3)
-        label = probe.unwrapped.task_space.label
-        sigma = probe.unwrapped.default_disturbance_sigma
-        probe.close()
+        cls = env_class(env_id)
+        tasks = cls.task_space.grid(3)
+        label = cls.task_space.label
+        sigma = cls.default_disturbance_sigma
         rates: dict[str, Any] = {}
         for task in tasks:
             rates[label(task)] = {

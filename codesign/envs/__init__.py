@@ -6,7 +6,12 @@ pybullet; ``gymnasium.make("codesign/VPush-v0")`` imports the one it needs.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 from gymnasium.envs.registration import register, registry
+
+if TYPE_CHECKING:
+    from codesign.envs.base import CodesignEnv
 
 __all__ = ["ENV_IDS", "env_class"]
 
@@ -25,7 +30,7 @@ for _env_id, _entry_point, _max_steps in _REGISTRY:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)
 
 
-def env_class(env_id: str) -> type:
+def env_class(env_id: str) -> type[CodesignEnv]:
     """The environment class registered under ``env_id`` (imports its module).
 
     Its class attributes (``design_space``, ``task_space``, ...) describe the env
@@ -34,4 +39,5 @@ def env_class(env_id: str) -> type:
     from gymnasium.envs.registration import load_env_creator, spec
 
     entry = spec(env_id).entry_point
-    return load_env_creator(entry) if isinstance(entry, str) else entry
+    cls = load_env_creator(entry) if isinstance(entry, str) else entry
+    return cast("type[CodesignEnv]", cls)

@@ -94,7 +94,7 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         render_mode: ``None`` or ``"rgb_array"``.
     """
 
-    metadata: ClassVar[dict[str, Any]] = {
+    metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
         "render_modes": ["rgb_array"],
         "render_fps": 30,
     }

@@ -796,7 +796,7 @@ class Scoop(CodesignEnv):
     state_dim: ClassVar[int] = 32
     action_dim: ClassVar[int] = 4
     default_disturbance_sigma: ClassVar[float] = 0.1
-    metadata: ClassVar[dict[str, Any]] = {
+    metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
         "render_modes": ["rgb_array"],
         "render_fps": 20,
     }

@@ -52,7 +52,7 @@ class StepBuffers:
         offset = 0
         for (name, shape, dt), size in zip(specs, sizes, strict=True):
             if buf is None:
-                arr = np.zeros(shape, dtype=dt)
+                arr: np.ndarray = np.zeros(shape, dtype=dt)
             else:
                 arr = np.ndarray(shape, dtype=dt, buffer=buf, offset=offset)
             setattr(self, name, arr)
@@ -109,8 +109,8 @@ class LocalStepper:
     def __init__(self, env_id: str, n: int, env_kwargs: dict[str, Any] | None = None):
         self.envs = _make_envs(env_id, n, dict(env_kwargs or {}))
         base = self.envs[0].unwrapped
-        self.obs_dim = int(base.observation_space.shape[0])
-        self.act_dim = int(base.action_space.shape[0])
+        self.obs_dim = int(np.prod(base.observation_space.shape or (1,)))
+        self.act_dim = int(np.prod(base.action_space.shape or (1,)))
         self.n = n
         self.buffers = StepBuffers(n, self.obs_dim, self.act_dim)
 
@@ -204,8 +204,8 @@ class ShardedStepper:
         if not 1 <= n_workers <= n:
             raise ValueError(f"n_workers must lie in [1, n={n}], got {n_workers}")
         probe = _make_envs(env_id, 1, dict(env_kwargs or {}))[0]
-        self.obs_dim = int(probe.unwrapped.observation_space.shape[0])
-        self.act_dim = int(probe.unwrapped.action_space.shape[0])
+        self.obs_dim = int(np.prod(probe.unwrapped.observation_space.shape or (1,)))
+        self.act_dim = int(np.prod(probe.unwrapped.action_space.shape or (1,)))
         probe.close()
         self.n = n
         size = StepBuffers(n, self.obs_dim, self.act_dim).nbytes

@@ -327,7 +327,7 @@ class VPush(CodesignEnv):
     state_dim: ClassVar[int] = 16
     action_dim: ClassVar[int] = 3
     default_disturbance_sigma: ClassVar[float] = 0.5
-    metadata: ClassVar[dict[str, Any]] = {
+    metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
         "render_modes": ["rgb_array"],
         "render_fps": round(1.0 / CONTROL_DT),
     }

@@ -33,12 +33,13 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
 
 import codesign.envs  # noqa: F401  (registers the environments)
+from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
 
@@ -164,9 +165,10 @@ class PolicyEvaluator:
         self._envs: list[gym.Env] = []
         probe = gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
         policy.check_env(probe)
-        self.design_space = probe.unwrapped.design_space
-        self.task_space = probe.unwrapped.task_space
-        self.sigma = probe.unwrapped.disturbance_sigma
+        base = cast(CodesignEnv, probe.unwrapped)
+        self.design_space = base.design_space
+        self.task_space = base.task_space
+        self.sigma = base.disturbance_sigma
         self._envs.append(probe)
         self.rollouts = 0
         self.test_rollouts = 0
