@@ -8,18 +8,15 @@ docstring for why the reference's ×10 world is not copied.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import functools
 import math
-import os
-import sys
-from collections.abc import Iterator
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 import pybullet as pb
 from pybullet_utils.bullet_client import BulletClient
 
+from codesign.envs._bullet import quiet_stdout
 from codesign.envs.base import CodesignEnv, ScriptedController, SimStep
 from codesign.robustness.energy_margin import EnergyMargin, energy_margin_score
 from codesign.spaces import DesignSpace, Parameter, TaskSpace
@@ -125,26 +122,6 @@ POS_SCALE = 0.05  # m
 VEL_SCALE = 0.2  # m/s
 ANG_VEL_SCALE = 10.0  # rad/s
 HEIGHT_SCALE = 0.1  # m
-
-
-_LIBC = ctypes.CDLL(None)
-
-
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Point file descriptor 1 at /dev/null: pybullet prints from C, not via sys."""
-    sys.stdout.flush()
-    _LIBC.fflush(None)
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "wb") as null:
-            os.dup2(null.fileno(), 1)
-        yield
-    finally:
-        # C's stdio buffers what pybullet printed: flush it while fd 1 is /dev/null.
-        _LIBC.fflush(None)
-        os.dup2(saved, 1)
-        os.close(saved)
 
 
 class TipArc(NamedTuple):
@@ -847,7 +824,7 @@ class Scoop(CodesignEnv):
 
     # -- pybullet lifecycle ------------------------------------------------------------
     def _connect(self) -> None:
-        with _quiet_stdout():
+        with quiet_stdout():
             self._client = BulletClient(connection_mode=pb.DIRECT)
         self._scene: _Scene = _Scene(self._client)
         self._shadow: _Scene | None = None
@@ -1061,7 +1038,7 @@ class Scoop(CodesignEnv):
         ones: nothing lingers in the shadow world's contact caches.
         """
         if self._shadow is None:
-            with _quiet_stdout():
+            with quiet_stdout():
                 self._shadow = _Scene(BulletClient(connection_mode=pb.DIRECT))
         main, shadow = self._scene, self._shadow
         shadow.build(self.design, main.side, visual=False)
