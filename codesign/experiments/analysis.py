@@ -1,0 +1,1091 @@
+"""The paper's statistics from a results tree: Figs. 5–6 data, Table I, N_roll, claims.
+
+Every function here is a pure function of a results root laid out as in
+``/work/notes/results-schema.md`` (no simulation, no training): it reads what is there,
+tolerates what is not (a missing seed, a partial unit) and says so, with the number of
+seeds behind every number. Seeds are the unit of replication throughout: a statistic
+is computed per seed first, then summarised over seeds.
+
+Definitions (with T the number of iterations of a run, y_i the test success of d_i*
+after iteration i = 0..T-1 and r_i the rollouts charged up to the end of iteration i):
+
+* **Q_s5** of a run = mean(y_0..y_4); **Q_e5** = mean(y_{T-5}..y_{T-1}), the real last
+  five (the reference's hard-coded ``[40:45]`` is not used). With T < 5 the mean over
+  all T. Table I reports mean ± std (ddof = 1) over seeds and a bootstrap CI.
+* **N_roll** of a run with tolerance τ (default 0.05 absolute): final = Q_e5;
+  i* = the smallest i such that |y_j − final| ≤ τ for every j ≥ i; N_roll = r_{i*}.
+  If even y_{T-1} is further than τ from final, the run has not converged: N_roll is
+  set to r_{T-1} (a lower bound) and the run is counted as censored. N̄_roll of a cell
+  is the mean over seeds (a lower bound when any seed is censored; the count is
+  reported). The paper's one N̄_roll per method is compared with the mean over envs of
+  the method's w < 1 cells (:func:`n_roll_summary`).
+* **Bootstrap CI**: percentile interval of the mean over seeds, seeds resampled with
+  replacement, :data:`BOOTSTRAP_RESAMPLES` resamples, level :data:`BOOTSTRAP_LEVEL`,
+  from ``numpy.random.default_rng(seed)``. With 5 seeds the percentile interval is
+  narrow (it under-covers for n this small); it is a description, not a guarantee.
+
+The claims (:func:`claim_a`, :func:`claim_b`, :func:`claim_c`) are one-sided tests in
+the paper's direction, each with Welch's t-test (unequal variances: the groups are
+different policies or methods, so neither equal variances nor pairing by seed index
+holds) and an exact permutation Mann–Whitney U test (no normality, exact with ties,
+which test successes in steps of 1/25 have); claim (c), a time-to-event comparison
+with right-censoring, uses the log-rank test and a Mann–Whitney test on censoring
+times (conservative, see :func:`claim_c`).
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import logging
+import math
+import re
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from codesign.bo import OptimizationResult
+from codesign.experiments.paper import (
+    PAPER_ENVS,
+    PAPER_N_ROLL,
+    PAPER_ROWS,
+    PAPER_TABLE1,
+    PAPER_TRAIN_SIGMA,
+    PAPER_VARIANTS,
+    env_short,
+)
+
+__all__ = [
+    "BOOTSTRAP_LEVEL",
+    "BOOTSTRAP_RESAMPLES",
+    "BOOTSTRAP_SEED",
+    "FIRST_LAST_K",
+    "N_ROLL_TOLERANCE",
+    "RunMetrics",
+    "Snapshot",
+    "bootstrap_ci",
+    "claim_a",
+    "claim_b",
+    "claim_c",
+    "coverage",
+    "coverage_summary",
+    "fig5_curves",
+    "fig5_runs",
+    "fig6_curves",
+    "fig6_points",
+    "fig7_snapshots",
+    "load_table1_runs",
+    "n_roll",
+    "n_roll_summary",
+    "q_e5",
+    "q_s5",
+    "run_metrics",
+    "table1",
+    "table1_seeds",
+    "time_to_target",
+]
+
+log = logging.getLogger(__name__)
+
+FIRST_LAST_K = 5  # iterations behind Q_s5 and Q_e5 (the paper's "first/last five")
+N_ROLL_TOLERANCE = 0.05  # absolute tolerance of N_roll: ±1 of 25 test rollouts is 0.04
+BOOTSTRAP_RESAMPLES = 10_000
+BOOTSTRAP_LEVEL = 0.95
+BOOTSTRAP_SEED = 0
+STD_DDOF = 1  # sample standard deviation over seeds
+_PERMUTATION = stats.PermutationMethod(n_resamples=np.inf)  # exact enumeration
+_SEED_RE = re.compile(r"^seed(\d+)$")
+_SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
+_ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
+_STATS = ("mean", "std", "ci_low", "ci_high")
+Series = Sequence[float] | np.ndarray  # a per-iteration (or per-seed) series of numbers
+
+
+# =====================================================================================
+# Small helpers
+# =====================================================================================
+def _read_json(path: Path) -> dict[str, Any] | None:
+    """The JSON object at ``path``; ``None`` if absent (quietly) or unreadable."""
+    if not path.exists():
+        return None
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, json.JSONDecodeError) as exc:
+        log.warning("unreadable %s: %s", path, exc)
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _subdirs(path: Path) -> list[Path]:
+    return sorted(p for p in path.iterdir() if p.is_dir()) if path.is_dir() else []
+
+
+def _seed_of(name: str) -> int | None:
+    m = _SEED_RE.match(name)
+    return int(m.group(1)) if m else None
+
+
+def _envs(root: Path, kind: str, envs: Iterable[str] | None) -> list[str]:
+    if envs is not None:
+        return [env_short(e) for e in envs]
+    return sorted((p.name for p in _subdirs(root / kind)), key=_env_key)
+
+
+def _env_key(env: str) -> tuple[bool, int, str]:
+    """Sort key: the paper's envs in its column order, then any others by name."""
+    known = env in PAPER_ENVS
+    return (not known, PAPER_ENVS.index(env) if known else 0, env)
+
+
+def _cells(base: Path, known: Sequence[str]) -> list[str]:
+    """Known cell names first (paper order), then any others found under ``base``."""
+    found = {p.name for p in _subdirs(base)}
+    return [c for c in known if c in found] + sorted(found - set(known))
+
+
+def _mean_std(x: np.ndarray) -> tuple[float, float]:
+    x = x[np.isfinite(x)]
+    if x.size == 0:
+        return math.nan, math.nan
+    std = float(np.std(x, ddof=STD_DDOF)) if x.size > STD_DDOF else math.nan
+    return float(np.mean(x)), std
+
+
+# =====================================================================================
+# Fig. 5: success rate over training frames
+# =====================================================================================
+def fig5_runs(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
+    """Every training log under ``<root>/fig5``, long format.
+
+    Returns:
+        One row per logged PPO batch with a defined success rate: columns ``env``,
+        ``variant``, ``seed``, ``complete`` (the unit's ``unit.json`` says so),
+        ``frames`` and ``success_rate_100``.
+    """
+    root = Path(root)
+    rows: list[dict[str, Any]] = []
+    for env in _envs(root, "fig5", envs):
+        base = root / "fig5" / env
+        for variant in _cells(base, [v.name for v in PAPER_VARIANTS]):
+            for seed_dir in _subdirs(base / variant):
+                seed = _seed_of(seed_dir.name)
+                log_path = seed_dir / "progress.csv"
+                if seed is None or not log_path.exists():
+                    continue
+                unit = _read_json(seed_dir / "unit.json") or {}
+                complete = bool(unit.get("complete", False))
+                for frames, rate in _read_progress(log_path):
+                    rows.append(
+                        dict(
+                            env=env,
+                            variant=variant,
+                            seed=seed,
+                            complete=complete,
+                            frames=frames,
+                            success_rate_100=rate,
+                        )
+                    )
+    cols = ["env", "variant", "seed", "complete", "frames", "success_rate_100"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def _read_progress(path: Path) -> list[tuple[float, float]]:
+    out = []
+    with open(path, newline="") as fh:
+        for row in csv.DictReader(fh):
+            try:
+                frames, rate = float(row["frames"]), float(row["success_rate_100"])
+            except (KeyError, TypeError, ValueError):
+                continue
+            if math.isfinite(frames) and math.isfinite(rate):
+                out.append((frames, rate))
+    return out
+
+
+def fig5_curves(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    n_points: int = 101,
+    complete_only: bool = False,
+) -> pd.DataFrame:
+    """Fig. 5's curves: success rate against frames, mean and std over seeds.
+
+    Each seed's ``success_rate_100`` is linearly interpolated onto a grid of
+    ``n_points`` frames from 0 to the largest frame count logged in that env (one grid
+    per env, shared by its variants). A seed contributes to a grid point only between
+    its first logged success rate and its last batch (no extrapolation), so a partial
+    seed drops out where it stops; ``n_seeds`` says how many seeds each point has.
+
+    Args:
+        root: Results root.
+        envs: Env ids or short names (default: every env in the tree).
+        n_points: Grid size.
+        complete_only: Use only seeds whose unit is complete.
+
+    Returns:
+        Columns ``env``, ``variant``, ``frames``, ``mean``, ``std`` (ddof 1; NaN with
+        one seed), ``n_seeds``.
+    """
+    runs = fig5_runs(root, envs=envs)
+    if complete_only:
+        runs = runs.loc[runs["complete"].astype(bool)]
+    out = []
+    for env, env_runs in runs.groupby("env", sort=False):
+        grid = np.linspace(0.0, float(env_runs["frames"].max()), n_points)
+        for variant, var_runs in env_runs.groupby("variant", sort=False):
+            curves = []
+            for _, seed_run in var_runs.groupby("seed"):
+                f = seed_run["frames"].to_numpy()
+                y = seed_run["success_rate_100"].to_numpy()
+                order = np.argsort(f, kind="stable")
+                f, y = f[order], y[order]
+                c = np.interp(grid, f, y)
+                c[(grid < f[0]) | (grid > f[-1])] = np.nan
+                curves.append(c)
+            m = np.array(curves)
+            n = np.isfinite(m).sum(axis=0)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean = np.nanmean(m, axis=0)
+                std = np.nanstd(m, axis=0, ddof=STD_DDOF)
+            std[n <= STD_DDOF] = np.nan
+            out.append(
+                pd.DataFrame(
+                    dict(
+                        env=env,
+                        variant=variant,
+                        frames=grid,
+                        mean=mean,
+                        std=std,
+                        n_seeds=n,
+                    )
+                )
+            )
+    cols = ["env", "variant", "frames", "mean", "std", "n_seeds"]
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame(columns=cols)
+
+
+# =====================================================================================
+# Fig. 6: success rate against the test disturbance
+# =====================================================================================
+def fig6_points(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
+    """Every Fig. 6 evaluation under ``<root>/fig6``, one row per (seed, σ) file.
+
+    Returns:
+        Columns ``env``, ``variant``, ``seed``, ``sigma``, ``n`` (rollouts asked),
+        ``n_done`` (rollouts recorded), ``successes``, ``success_rate``
+        (successes / n_done) and ``complete`` (all ``n`` rollouts recorded).
+    """
+    root = Path(root)
+    rows = []
+    for env in _envs(root, "fig6", envs):
+        base = root / "fig6" / env
+        for variant in _cells(base, [v.name for v in PAPER_VARIANTS]):
+            for seed_dir in _subdirs(base / variant):
+                seed = _seed_of(seed_dir.name)
+                if seed is None:
+                    continue
+                for path in sorted(seed_dir.glob("sigma*.json")):
+                    if not _SIGMA_RE.match(path.name):
+                        continue
+                    data = _read_json(path)
+                    if data is None:
+                        continue
+                    succ = [bool(s) for s in data.get("successes", [])]
+                    n = int(data.get("n", len(succ)))
+                    rows.append(
+                        dict(
+                            env=env,
+                            variant=variant,
+                            seed=seed,
+                            sigma=float(data.get("sigma", path.stem[5:])),
+                            n=n,
+                            n_done=len(succ),
+                            successes=int(sum(succ)),
+                            success_rate=(sum(succ) / len(succ) if succ else math.nan),
+                            complete=len(succ) >= n > 0,
+                        )
+                    )
+    cols = ["env", "variant", "seed", "sigma", "n", "n_done", "successes"]
+    cols += ["success_rate", "complete"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def fig6_curves(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    complete_only: bool = True,
+) -> pd.DataFrame:
+    """Fig. 6's curves: per env, variant and σ, success rate over seeds.
+
+    Returns:
+        Columns ``env``, ``variant``, ``sigma``, ``mean`` and ``std`` (over the seeds'
+        success rates, ddof 1), ``n_seeds``, ``pooled_rate`` (all successes over all
+        rollouts of the point: the paper's "average of 250 rollouts") and
+        ``n_rollouts``.
+    """
+    pts = fig6_points(root, envs=envs)
+    if complete_only:
+        pts = pts.loc[pts["complete"].astype(bool)]
+    rows = []
+    for (env, variant, sigma), g in pts.groupby(
+        ["env", "variant", "sigma"], sort=False
+    ):
+        mean, std = _mean_std(g["success_rate"].to_numpy(dtype=float))
+        rows.append(
+            dict(
+                env=env,
+                variant=variant,
+                sigma=sigma,
+                mean=mean,
+                std=std,
+                n_seeds=len(g),
+                pooled_rate=g["successes"].sum() / max(1, g["n_done"].sum()),
+                n_rollouts=int(g["n_done"].sum()),
+            )
+        )
+    cols = ["env", "variant", "sigma", "mean", "std", "n_seeds", "pooled_rate"]
+    out = pd.DataFrame(rows, columns=[*cols, "n_rollouts"])
+    return out.sort_values(["env", "variant", "sigma"], kind="stable").reset_index(
+        drop=True
+    )
+
+
+# =====================================================================================
+# Table I: Q_s5, Q_e5, N_roll
+# =====================================================================================
+def q_s5(test_success: Series, k: int = FIRST_LAST_K) -> float:
+    """Mean test success of d_i* over the first ``k`` iterations (all, if fewer)."""
+    y = np.asarray(test_success, dtype=float)
+    return float(y[:k].mean()) if y.size else math.nan
+
+
+def q_e5(test_success: Series, k: int = FIRST_LAST_K) -> float:
+    """Mean test success of d_i* over the last ``k`` iterations (all, if fewer)."""
+    y = np.asarray(test_success, dtype=float)
+    return float(y[-k:].mean()) if y.size else math.nan
+
+
+def n_roll(
+    test_success: Series,
+    rollouts_total: Series,
+    *,
+    tol: float = N_ROLL_TOLERANCE,
+    final: float | None = None,
+    k: int = FIRST_LAST_K,
+) -> tuple[float, bool]:
+    """Rollouts until the test success reaches and stays within ``tol`` of its final.
+
+    With y_i the test success after iteration i and r_i the rollouts charged up to
+    its end: i* = min{i : |y_j − final| ≤ tol for all j ≥ i}, N_roll = r_{i*}.
+
+    Args:
+        test_success: ``T`` test successes of d_i*.
+        rollouts_total: ``T`` cumulative charged rollouts.
+        tol: Absolute tolerance.
+        final: The final value (default :func:`q_e5` of the run).
+        k: Iterations behind the default ``final``.
+
+    Returns:
+        ``(N_roll, converged)``; if the last iteration is itself outside the band the
+        run has not converged and ``(r_{T-1}, False)`` is returned (a lower bound).
+        ``(nan, False)`` for an empty run.
+    """
+    y = np.asarray(test_success, dtype=float)
+    r = np.asarray(rollouts_total, dtype=float)
+    if y.shape != r.shape:
+        raise ValueError(
+            f"lengths differ: {y.shape} test successes, {r.shape} rollouts"
+        )
+    if y.size == 0:
+        return math.nan, False
+    final = q_e5(y, k) if final is None else float(final)
+    # Small slack so that a value exactly on the band edge counts despite rounding.
+    outside = np.abs(y - final) > tol + 1e-9
+    if outside[-1]:
+        return float(r[-1]), False
+    bad = np.flatnonzero(outside)
+    start = 0 if bad.size == 0 else int(bad[-1]) + 1
+    return float(r[start]), True
+
+
+def time_to_target(
+    test_success: Series, rollouts_total: Series, target: float
+) -> tuple[float, bool]:
+    """Charged rollouts when the test success first reaches ``target``.
+
+    Returns:
+        ``(rollouts, reached)``; a run that never reaches it is right-censored at its
+        total rollouts: ``(r_{T-1}, False)``.
+    """
+    y = np.asarray(test_success, dtype=float)
+    r = np.asarray(rollouts_total, dtype=float)
+    if y.size == 0:
+        return math.nan, False
+    hit = np.flatnonzero(y >= target - 1e-9)
+    return (float(r[hit[0]]), True) if hit.size else (float(r[-1]), False)
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Table I quantities of one optimisation run (one seed).
+
+    Attributes:
+        iterations: T, iterations recorded.
+        budget: Iterations asked for.
+        complete: The run finished its budget (its unit says so).
+        q_s5: Mean test success of d_i* over the first five iterations.
+        q_e5: Mean over the last five.
+        n_roll: Rollouts to convergence (see :func:`n_roll`).
+        converged: False if N_roll is censored (a lower bound).
+        rollouts_total: Rollouts charged by the whole run.
+    """
+
+    iterations: int
+    budget: int
+    complete: bool
+    q_s5: float
+    q_e5: float
+    n_roll: float
+    converged: bool
+    rollouts_total: float
+
+
+def run_metrics(
+    result: OptimizationResult,
+    *,
+    tol: float = N_ROLL_TOLERANCE,
+    complete: bool | None = None,
+) -> RunMetrics:
+    """Q_s5, Q_e5 and N_roll of one run (``complete`` default: ``result.finished``)."""
+    y, r = result.test_successes, result.rollouts_total
+    nr, conv = n_roll(y, r, tol=tol)
+    return RunMetrics(
+        iterations=len(y),
+        budget=result.budget,
+        complete=result.finished if complete is None else bool(complete),
+        q_s5=q_s5(y),
+        q_e5=q_e5(y),
+        n_roll=nr,
+        converged=conv,
+        rollouts_total=float(r[-1]) if r.size else math.nan,
+    )
+
+
+def load_table1_runs(
+    root: str | Path, *, envs: Iterable[str] | None = None
+) -> dict[tuple[str, str], dict[int, tuple[OptimizationResult, bool]]]:
+    """Every optimisation run under ``<root>/table1``.
+
+    Returns:
+        ``{(env, row): {seed: (result, complete)}}``; ``complete`` is the unit file's
+        flag, or ``result.finished`` where there is no unit file.
+    """
+    root = Path(root)
+    out: dict[tuple[str, str], dict[int, tuple[OptimizationResult, bool]]] = {}
+    for env in _envs(root, "table1", envs):
+        base = root / "table1" / env
+        for row in _cells(base, [r.name for r in PAPER_ROWS]):
+            runs: dict[int, tuple[OptimizationResult, bool]] = {}
+            for path in sorted((base / row).glob("seed*.json")):
+                seed = _seed_of(path.stem)
+                if seed is None:  # seed<k>.unit.json and temporaries
+                    continue
+                try:
+                    res = OptimizationResult.load(path)
+                except (OSError, ValueError, KeyError, TypeError) as exc:
+                    log.warning("unreadable result %s: %s", path, exc)
+                    continue
+                unit = _read_json(path.with_name(f"seed{seed}.unit.json"))
+                done = bool(unit["complete"]) if unit and "complete" in unit else None
+                runs[seed] = (res, res.finished if done is None else done)
+            out[(env, row)] = runs
+    return out
+
+
+def table1_seeds(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    tol: float = N_ROLL_TOLERANCE,
+) -> pd.DataFrame:
+    """Per-seed Table I quantities of every run in the tree.
+
+    Returns:
+        Columns ``env``, ``row``, ``method``, ``seed``, ``complete``, ``iterations``,
+        ``budget``, ``q_s5``, ``q_e5``, ``n_roll``, ``converged``,
+        ``rollouts_total``.
+    """
+    rows = []
+    for (env, row), runs in load_table1_runs(root, envs=envs).items():
+        spec = _ROW_BY_NAME.get(row)
+        for seed, (res, done) in sorted(runs.items()):
+            m = run_metrics(res, tol=tol, complete=done)
+            rows.append(
+                dict(
+                    env=env,
+                    row=row,
+                    method=spec.method if spec else res.method,
+                    seed=seed,
+                    **m.__dict__,
+                )
+            )
+    cols = ["env", "row", "method", "seed", "complete", "iterations", "budget"]
+    cols += ["q_s5", "q_e5", "n_roll", "converged", "rollouts_total"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def bootstrap_ci(
+    values: Series,
+    *,
+    n_resamples: int = BOOTSTRAP_RESAMPLES,
+    level: float = BOOTSTRAP_LEVEL,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of the mean over seeds.
+
+    Args:
+        values: One value per seed (NaNs are dropped).
+        n_resamples: Bootstrap resamples (seeds drawn with replacement).
+        level: Confidence level in (0, 1).
+        seed: Seed of ``numpy.random.default_rng``: the same call gives the same CI.
+
+    Returns:
+        ``(low, high)``; ``(nan, nan)`` with fewer than two values (a single seed
+        has no spread to resample).
+    """
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), got {level}")
+    if n_resamples < 1:
+        raise ValueError(f"n_resamples must be >= 1, got {n_resamples}")
+    x = np.asarray(values, dtype=float)
+    x = x[np.isfinite(x)]
+    if x.size < 2:
+        return math.nan, math.nan
+    rng = np.random.default_rng(seed)
+    means = x[rng.integers(0, x.size, size=(n_resamples, x.size))].mean(axis=1)
+    alpha = 0.5 * (1.0 - level)
+    lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
+    return float(lo), float(hi)
+
+
+def table1(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    tol: float = N_ROLL_TOLERANCE,
+    include_partial: bool = False,
+    n_resamples: int = BOOTSTRAP_RESAMPLES,
+    level: float = BOOTSTRAP_LEVEL,
+    seed: int = BOOTSTRAP_SEED,
+) -> pd.DataFrame:
+    """Table I: per row and env, Q_s5, Q_e5 and N̄_roll over seeds, beside the paper's.
+
+    Only complete runs count unless ``include_partial`` (then a partial run's "last
+    five" are the last five it has, a provisional number). Every row of
+    :data:`~codesign.experiments.paper.PAPER_ROWS` appears for every env in the tree
+    (or in ``envs``), with ``n_seeds = 0`` where nothing is there yet.
+
+    Returns:
+        One row per (row, env): ``row``, ``method``, ``w_lt1``, ``beta``, ``env``,
+        ``n_seeds``, ``seeds`` (list), ``n_partial`` (runs left out as partial), and for
+        ``q`` in ``q_s5``, ``q_e5``, ``n_roll``: ``{q}_mean``, ``{q}_std``,
+        ``{q}_ci_low``, ``{q}_ci_high``; ``n_roll_censored``; ``paper_q_s5_mean``,
+        ``paper_q_s5_std``, ``paper_q_e5_mean``, ``paper_q_e5_std``; ``iterations``
+        (median T) and ``rollouts_total`` (median).
+    """
+    per_seed = table1_seeds(root, envs=envs, tol=tol)
+    env_list = (
+        [env_short(e) for e in envs]
+        if envs is not None
+        else _envs(Path(root), "table1", None)
+    )
+    rows = [r.name for r in PAPER_ROWS]
+    rows += sorted(set(per_seed["row"]) - set(rows))
+    out = []
+    for row in rows:
+        spec = _ROW_BY_NAME.get(row)
+        for env in env_list:
+            cell = per_seed[(per_seed["env"] == env) & (per_seed["row"] == row)]
+            used = cell if include_partial else cell.loc[cell["complete"].astype(bool)]
+            rec: dict[str, Any] = dict(
+                row=row,
+                method=spec.method if spec else None,
+                w_lt1=spec.w_lt1 if spec else None,
+                beta=spec.beta if spec else None,
+                env=env,
+                n_seeds=len(used),
+                seeds=sorted(int(s) for s in used["seed"]),
+                n_partial=int((~cell["complete"].astype(bool)).sum()),
+            )
+            for q in ("q_s5", "q_e5", "n_roll"):
+                x = used[q].to_numpy(dtype=float)
+                rec[f"{q}_mean"], rec[f"{q}_std"] = _mean_std(x)
+                rec[f"{q}_ci_low"], rec[f"{q}_ci_high"] = bootstrap_ci(
+                    x, n_resamples=n_resamples, level=level, seed=seed
+                )
+            rec["n_roll_censored"] = int((~used["converged"].astype(bool)).sum())
+            paper = PAPER_TABLE1.get(row, {}).get(env)
+            rec["paper_q_s5_mean"], rec["paper_q_s5_std"] = (
+                paper.q_s5 if paper else (math.nan, math.nan)
+            )
+            rec["paper_q_e5_mean"], rec["paper_q_e5_std"] = (
+                paper.q_e5 if paper else (math.nan, math.nan)
+            )
+            rec["iterations"] = float(used["iterations"].median()) if len(used) else 0
+            rec["rollouts_total"] = (
+                float(used["rollouts_total"].median()) if len(used) else math.nan
+            )
+            out.append(rec)
+    return pd.DataFrame(out, columns=_TABLE1_COLUMNS)
+
+
+_TABLE1_COLUMNS = [
+    "row",
+    "method",
+    "w_lt1",
+    "beta",
+    "env",
+    "n_seeds",
+    "seeds",
+    "n_partial",
+    *(f"{q}_{s}" for q in ("q_s5", "q_e5", "n_roll") for s in _STATS),
+    "n_roll_censored",
+    "paper_q_s5_mean",
+    "paper_q_s5_std",
+    "paper_q_e5_mean",
+    "paper_q_e5_std",
+    "iterations",
+    "rollouts_total",
+]
+
+
+def n_roll_summary(
+    table: pd.DataFrame, *, rows: Iterable[str] | None = None
+) -> pd.DataFrame:
+    """One N̄_roll per method, as the paper reports it, from a :func:`table1` frame.
+
+    Per method, the cells of its rows (default: its w < 1 rows; for MTBO both β) are
+    averaged per env, then over the envs that have data. Seeds behind each cell and
+    censored seeds are summed.
+
+    Returns:
+        One row per method: ``method``, ``n_roll`` (mean over envs), one column
+        ``n_roll_<Env>`` per env, ``n_envs``, ``n_seeds``, ``n_censored`` and
+        ``paper_n_roll``.
+    """
+    if rows is None:
+        rows = [r.name for r in PAPER_ROWS if r.w_lt1]
+    rows = set(rows)
+    t = table[table["row"].isin(rows) & (table["n_seeds"] > 0)]
+    out = []
+    for method in ("mtbo", "bo", "ga"):
+        m = t[t["method"] == method]
+        per_env = m.groupby("env", sort=False)["n_roll_mean"].mean()
+        rec: dict[str, Any] = dict(
+            method=method,
+            n_roll=float(per_env.mean()) if len(per_env) else math.nan,
+        )
+        for env, v in per_env.items():
+            rec[f"n_roll_{env}"] = float(v)
+        rec.update(
+            n_envs=len(per_env),
+            n_seeds=int(m["n_seeds"].sum()),
+            n_censored=int(m["n_roll_censored"].sum()),
+            paper_n_roll=PAPER_N_ROLL[method],
+        )
+        out.append(rec)
+    return pd.DataFrame(out)
+
+
+# =====================================================================================
+# The paper's claims as tests
+# =====================================================================================
+def _two_sample(a: np.ndarray, b: np.ndarray, alternative: str) -> dict[str, float]:
+    """Welch's t and exact permutation Mann–Whitney U, one-sided (``a`` vs ``b``)."""
+    a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+    out = dict(welch_t=math.nan, welch_p=math.nan, mwu_u=math.nan, mwu_p=math.nan)
+    if a.size < 2 or b.size < 2:  # no spread in a group: no test
+        return out
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        t = stats.ttest_ind(a, b, equal_var=False, alternative=alternative)
+    out["welch_t"], out["welch_p"] = float(t.statistic), float(t.pvalue)
+    u = stats.mannwhitneyu(a, b, alternative=alternative, method=_PERMUTATION)
+    out["mwu_u"], out["mwu_p"] = float(u.statistic), float(u.pvalue)
+    return out
+
+
+def claim_a(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    metrics: Sequence[str] = ("q_e5", "q_s5"),
+    per_seed: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """Claim (a): w < 1 gives higher test success than w = 1, per method and env.
+
+    Per seed Q_e5 (and Q_s5) of complete runs; H1: w < 1 greater (one-sided). MTBO is
+    compared at β = 1 (both its w rows have β = 1).
+
+    Returns:
+        One row per (method, env, metric): ``n_wlt1``, ``n_w1``, ``mean_wlt1``,
+        ``mean_w1``, ``diff``, ``welch_t``, ``welch_p``, ``mwu_u``, ``mwu_p``.
+    """
+    if per_seed is None:
+        per_seed = table1_seeds(root, envs=envs)
+    done = per_seed.loc[per_seed["complete"].astype(bool)]
+    pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
+    env_list = sorted(set(per_seed["env"]), key=_env_key)
+    out = []
+    for method, (lt1, eq1) in pairs.items():
+        for env in env_list:
+            for metric in metrics:
+                a = done[(done["env"] == env) & (done["row"] == lt1)][metric]
+                b = done[(done["env"] == env) & (done["row"] == eq1)][metric]
+                a, b = a.to_numpy(dtype=float), b.to_numpy(dtype=float)
+                out.append(
+                    dict(
+                        method=method,
+                        env=env,
+                        metric=metric,
+                        n_wlt1=a.size,
+                        n_w1=b.size,
+                        mean_wlt1=a.mean() if a.size else math.nan,
+                        mean_w1=b.mean() if b.size else math.nan,
+                        diff=(a.mean() - b.mean()) if a.size and b.size else math.nan,
+                        **_two_sample(a, b, "greater"),
+                    )
+                )
+    return pd.DataFrame(out)
+
+
+def _seed_rates(points: pd.DataFrame, sigmas: Sequence[float]) -> np.ndarray:
+    """Per seed, the mean success rate over the σ points in ``sigmas``."""
+    sel = points[points["sigma"].isin(list(sigmas))]
+    return sel.groupby("seed")["success_rate"].mean().to_numpy(dtype=float)
+
+
+def claim_b(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    reference: str = "rob1-pert1",
+) -> pd.DataFrame:
+    """Claim (b): the (w_rob > 0, σ_ε > 0) policies succeed more under disturbance.
+
+    Per seed, one number per aggregate: ``"sweep"`` = the mean success rate over the
+    σ > 0 points of the sweep that every compared seed of both variants has;
+    ``"train"`` = the success rate at the sweep point nearest the env's training σ_ε
+    (:data:`~codesign.experiments.paper.PAPER_TRAIN_SIGMA`; column ``sigma``). H1: the
+    reference variant is greater (one-sided), against each other variant.
+
+    Returns:
+        One row per (env, other variant, aggregate): ``sigma`` (``nan`` for the sweep),
+        ``n_sigmas``, ``n_ref``, ``n_other``, ``mean_ref``, ``mean_other``, ``diff``,
+        ``welch_t``, ``welch_p``, ``mwu_u``, ``mwu_p``.
+    """
+    pts = fig6_points(root, envs=envs)
+    pts = pts.loc[pts["complete"].astype(bool)]
+    out = []
+    for env, g in pts.groupby("env", sort=False):
+        ref = g[g["variant"] == reference]
+        for other in [v.name for v in PAPER_VARIANTS if v.name != reference]:
+            oth = g[g["variant"] == other]
+            both = pd.concat([ref, oth])
+            if both.empty:
+                continue
+            # σ values every seed of both variants has: per-seed means stay comparable.
+            n_units = both.groupby(["variant", "seed"]).ngroups
+            counts = both.groupby("sigma").size()
+            common = sorted(s for s, c in counts.items() if c == n_units and s > 0)
+            train = PAPER_TRAIN_SIGMA.get(env, math.nan)
+            sig_all = sorted(set(both["sigma"]))
+            near = (
+                min(sig_all, key=lambda s: abs(s - train))
+                if sig_all and math.isfinite(train)
+                else math.nan
+            )
+            for agg, sigmas, sigma in (
+                ("sweep", common, math.nan),
+                ("train", [near], near),
+            ):
+                a, b = _seed_rates(ref, sigmas), _seed_rates(oth, sigmas)
+                out.append(
+                    dict(
+                        env=env,
+                        reference=reference,
+                        other=other,
+                        aggregate=agg,
+                        sigma=sigma,
+                        n_sigmas=len(sigmas),
+                        n_ref=a.size,
+                        n_other=b.size,
+                        mean_ref=a.mean() if a.size else math.nan,
+                        mean_other=b.mean() if b.size else math.nan,
+                        diff=(a.mean() - b.mean()) if a.size and b.size else math.nan,
+                        **_two_sample(a, b, "greater"),
+                    )
+                )
+    return pd.DataFrame(out)
+
+
+def claim_c(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    mtbo_row: str = "mtbo_wlt1_b1",
+    ga_row: str = "ga_wlt1_b1",
+) -> pd.DataFrame:
+    """Claim (c): MTBO reaches the GA's final success with fewer rollouts than GA.
+
+    Target per env: the GA row's mean Q_e5 over its complete seeds. Per seed of each
+    row (complete runs), the charged rollouts at the first iteration whose test
+    success reaches the target (:func:`time_to_target`); a run that never reaches it
+    is right-censored at its total rollouts. Tests, H1 "MTBO sooner":
+
+    * log-rank test (``scipy.stats.logrank``, censoring handled; ``alternative=
+      "greater"``: MTBO's rate of reaching the target is higher). Asymptotic: with
+      5 + 5 seeds read its p-value as approximate.
+    * Mann–Whitney U (exact permutation) on the times with censored runs at their
+      censoring time. This understates a censored run's time; MTBO's budget in
+      rollouts is smaller than GA's, so MTBO runs are censored earlier and the bias
+      works against the claim for MTBO censoring; for GA censoring, it makes GA look
+      faster — also against the claim. Conservative either way.
+
+    Returns:
+        One row per env: ``target``, ``n_mtbo``, ``n_ga``, ``reached_mtbo``,
+        ``reached_ga``, ``median_mtbo``, ``median_ga`` (over seeds, censored at their
+        censoring time), ``times_mtbo``, ``times_ga`` (lists), ``logrank_z``,
+        ``logrank_p``, ``mwu_u``, ``mwu_p``.
+    """
+    runs = load_table1_runs(root, envs=envs)
+    env_list = sorted({e for e, _ in runs}, key=_env_key)
+    out = []
+    for env in env_list:
+        ga = [res for res, done in runs.get((env, ga_row), {}).values() if done]
+        mt = [res for res, done in runs.get((env, mtbo_row), {}).values() if done]
+        target = (
+            float(np.mean([q_e5(r.test_successes) for r in ga])) if ga else math.nan
+        )
+        rec: dict[str, Any] = dict(env=env, target=target, n_mtbo=len(mt), n_ga=len(ga))
+        times = {}
+        for name, group in (("mtbo", mt), ("ga", ga)):
+            tt = [
+                time_to_target(r.test_successes, r.rollouts_total, target)
+                for r in group
+            ]
+            t = np.array([x for x, _ in tt], dtype=float)
+            ev = np.array([e for _, e in tt], dtype=bool)
+            times[name] = (t, ev)
+            rec[f"reached_{name}"] = int(ev.sum())
+            rec[f"median_{name}"] = float(np.median(t)) if t.size else math.nan
+            rec[f"times_{name}"] = t.tolist()
+        rec.update(logrank_z=math.nan, logrank_p=math.nan)
+        (tm, em), (tg, eg) = times["mtbo"], times["ga"]
+        if tm.size and tg.size and math.isfinite(target) and (em.any() or eg.any()):
+            lr = stats.logrank(
+                stats.CensoredData(uncensored=tm[em], right=tm[~em]),
+                stats.CensoredData(uncensored=tg[eg], right=tg[~eg]),
+                alternative="greater",
+            )
+            rec["logrank_z"], rec["logrank_p"] = float(lr.statistic), float(lr.pvalue)
+        mw = _two_sample(tm, tg, "less")
+        rec["mwu_u"], rec["mwu_p"] = mw["mwu_u"], mw["mwu_p"]
+        out.append(rec)
+    return pd.DataFrame(out)
+
+
+# =====================================================================================
+# Fig. 7: d_i* over iterations
+# =====================================================================================
+@dataclass(frozen=True)
+class Snapshot:
+    """d_i* of one run at one iteration (a Fig. 7 panel).
+
+    Attributes:
+        env: Short env name.
+        row: Table I row of the run.
+        seed: Seed of the run.
+        iteration: i (0-based).
+        design: d_i* in physical units.
+        test_success: Test success of d_i*.
+        rollouts_total: Rollouts charged up to the end of iteration i.
+    """
+
+    env: str
+    row: str
+    seed: int
+    iteration: int
+    design: tuple[float, ...]
+    test_success: float
+    rollouts_total: int
+
+
+def fig7_snapshots(
+    root: str | Path,
+    env: str,
+    *,
+    row: str = "mtbo_wlt1_b1",
+    seed: int | None = None,
+    max_panels: int = 4,
+) -> list[Snapshot]:
+    """The designs d_i* of one run at the iterations where d_i* changed.
+
+    The paper's Fig. 7 uses MTBO with w < 1 and β = 1. The run is ``seed`` (default:
+    the lowest complete seed, else the lowest seed: a rule fixed in advance, not a
+    pick of the nicest run). The panels are the first iteration and the iterations at
+    which d_i* changed, thinned evenly to ``max_panels`` (first and last kept).
+
+    Returns:
+        Snapshots in iteration order; ``[]`` if the run is not in the tree.
+    """
+    env = env_short(env)
+    runs = load_table1_runs(root, envs=[env]).get((env, row), {})
+    if not runs:
+        return []
+    if seed is None:
+        done = [s for s, (_, c) in runs.items() if c]
+        seed = min(done) if done else min(runs)
+    if seed not in runs:
+        raise ValueError(f"no run of seed {seed} in {env}/{row}; have {sorted(runs)}")
+    res = runs[seed][0]
+    designs = res.best_designs
+    if designs.size == 0:
+        return []
+    changes = [0] + [
+        i for i in range(1, len(designs)) if not np.allclose(designs[i], designs[i - 1])
+    ]
+    if len(changes) > max_panels:
+        pick = np.unique(np.round(np.linspace(0, len(changes) - 1, max_panels)))
+        changes = [changes[int(i)] for i in pick]
+    recs = res.iterations
+    return [
+        Snapshot(
+            env=env,
+            row=row,
+            seed=seed,
+            iteration=i,
+            design=tuple(float(v) for v in recs[i].best_design),
+            test_success=float(recs[i].test_success),
+            rollouts_total=int(recs[i].rollouts_total),
+        )
+        for i in changes
+    ]
+
+
+# =====================================================================================
+# Coverage: what is complete, partial or missing
+# =====================================================================================
+def _status(complete: bool | None) -> str:
+    return "missing" if complete is None else ("complete" if complete else "partial")
+
+
+def coverage(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    seeds: Iterable[int] | None = None,
+) -> pd.DataFrame:
+    """Status of every expected unit of the tree: complete, partial or missing.
+
+    Expected units: per kind and env, every variant (Fig. 5/6) or Table I row, and
+    every seed in ``seeds`` (default: the seeds found anywhere in that kind); for Fig.
+    6 every σ found in that env (one row with σ = NaN if none is). An env is expected
+    if given in ``envs`` or present in any kind.
+
+    Returns:
+        Columns ``kind``, ``env``, ``cell`` (variant or row), ``seed``, ``sigma``
+        (Fig. 6 only, else NaN) and ``status``.
+    """
+    root = Path(root)
+    if envs is not None:
+        env_list = [env_short(e) for e in envs]
+    else:
+        found = {e for k in ("fig5", "fig6", "table1") for e in _envs(root, k, None)}
+        env_list = sorted(found, key=_env_key)
+    f5 = fig5_runs(root, envs=env_list).drop_duplicates(["env", "variant", "seed"])
+    f6 = fig6_points(root, envs=env_list)
+    t1 = table1_seeds(root, envs=env_list)
+    variants = [v.name for v in PAPER_VARIANTS]
+    # kind -> ({(env, cell, seed, σ or None): complete}, expected cells)
+    units = {
+        "fig5": (
+            {(r.env, r.variant, r.seed, None): r.complete for r in f5.itertuples()},
+            variants,
+        ),
+        "fig6": (
+            {(r.env, r.variant, r.seed, r.sigma): r.complete for r in f6.itertuples()},
+            variants,
+        ),
+        "table1": (
+            {(r.env, r.row, r.seed, None): r.complete for r in t1.itertuples()},
+            [r.name for r in PAPER_ROWS],
+        ),
+    }
+    rows = []
+    for kind, (have, cells) in units.items():
+        seed_list = sorted(set(seeds) if seeds is not None else {k[2] for k in have})
+        for env in env_list:
+            sigmas = sorted({k[3] for k in have if k[0] == env and k[3] is not None})
+            for cell, seed, sigma in itertools.product(
+                cells, seed_list, sigmas or [None]
+            ):
+                rows.append(
+                    dict(
+                        kind=kind,
+                        env=env,
+                        cell=cell,
+                        seed=seed,
+                        sigma=math.nan if sigma is None else sigma,
+                        status=_status(have.get((env, cell, seed, sigma))),
+                    )
+                )
+    return pd.DataFrame(
+        rows, columns=["kind", "env", "cell", "seed", "sigma", "status"]
+    )
+
+
+def coverage_summary(cov: pd.DataFrame) -> pd.DataFrame:
+    """Counts of complete / partial / missing units per kind, env and cell.
+
+    For Fig. 6 a seed counts as complete only if all its σ points are.
+
+    Returns:
+        Columns ``kind``, ``env``, ``cell``, ``complete``, ``partial``, ``missing``
+        (seeds), ``seeds_complete`` (list).
+    """
+    out = []
+    for (kind, env, cell), g in cov.groupby(["kind", "env", "cell"], sort=False):
+        per_seed = g.groupby("seed")["status"].agg(
+            lambda s: (
+                "complete"
+                if (s == "complete").all()
+                else ("missing" if (s == "missing").all() else "partial")
+            )
+        )
+        out.append(
+            dict(
+                kind=kind,
+                env=env,
+                cell=cell,
+                complete=int((per_seed == "complete").sum()),
+                partial=int((per_seed == "partial").sum()),
+                missing=int((per_seed == "missing").sum()),
+                seeds_complete=sorted(
+                    int(s) for s in per_seed[per_seed == "complete"].index
+                ),
+            )
+        )
+    cols = ["kind", "env", "cell", "complete", "partial", "missing", "seeds_complete"]
+    return pd.DataFrame(out, columns=cols)

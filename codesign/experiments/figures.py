@@ -1,0 +1,550 @@
+"""The paper's figures and Table I from a results tree (matplotlib Agg, PNG + PDF).
+
+* :func:`plot_fig5`: success rate over training frames, 4 variants, one panel per env.
+* :func:`plot_fig6`: success rate against the test disturbance σ_ε, 4 variants.
+* :func:`table1_markdown` / :func:`plot_table1`: Table I with the paper's value and
+  the bootstrap CI beside each cell.
+* :func:`plot_fig7`: d_i* over iterations drawn as the tool, with its test success.
+* :func:`tool_polygons` / :func:`draw_design`: a design drawn from the environments'
+  own geometry functions (the basket of Catch, the V of VPush, the U of Panda UPush,
+  the curved fingertips of Scoop), like the paper's insets.
+
+All numbers come from :mod:`codesign.experiments.analysis`; a panel without data says
+so instead of drawing anything.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from codesign.envs.rendering import COLORS, Canvas
+from codesign.experiments import analysis
+from codesign.experiments.paper import (
+    ENV_LABELS,
+    PAPER_ENV_IDS,
+    PAPER_ENVS,
+    PAPER_N_ROLL,
+    PAPER_ROWS,
+    PAPER_TRAIN_SIGMA,
+    PAPER_VARIANTS,
+    env_short,
+)
+
+__all__ = [
+    "draw_design",
+    "plot_fig5",
+    "plot_fig6",
+    "plot_fig7",
+    "plot_table1",
+    "table1_display",
+    "table1_markdown",
+    "tool_polygons",
+]
+
+_COLORS = {
+    "rob1-pert1": "tab:red",
+    "rob0-pert1": "tab:blue",
+    "rob1-pert0": "tab:orange",
+    "rob0-pert0": "tab:cyan",
+}
+_LABELS = {v.name: v.label for v in PAPER_VARIANTS}
+_DPI = 120
+_SCOOP_GAP_MARGIN = 0.01  # m: clearance between the two fingertips' reach in drawings
+_SCOOP_FINGER_SHOWN = 0.03  # m: length of finger drawn above each tip joint
+
+
+def _subplots(
+    n_rows: int, n_cols: int, figsize: tuple[float, float]
+) -> tuple[Figure, np.ndarray]:
+    # A bare Figure, not pyplot: no global backend switch, nothing left open, and a
+    # notebook's inline backend stays as it is.
+    fig = Figure(figsize=figsize)
+    axes = fig.subplots(n_rows, n_cols, squeeze=False)
+    return fig, axes
+
+
+def _save(fig: Figure, path: str | Path) -> Path:
+    """Write ``path`` as PNG and the same figure as PDF beside it."""
+    path = Path(path).with_suffix(".png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=_DPI)
+    fig.savefig(path.with_suffix(".pdf"))
+    return path
+
+
+def _env_order(envs: Iterable[str]) -> list[str]:
+    envs = list(dict.fromkeys(env_short(e) for e in envs))
+    return sorted(envs, key=lambda e: (e not in PAPER_ENVS, *_index(e)))
+
+
+def _index(env: str) -> tuple[int, str]:
+    return (PAPER_ENVS.index(env) if env in PAPER_ENVS else 0, env)
+
+
+def _no_data(ax: Any, what: str = "no data yet") -> None:
+    ax.text(0.5, 0.5, what, ha="center", va="center", transform=ax.transAxes)
+
+
+# =====================================================================================
+# Fig. 5 and Fig. 6
+# =====================================================================================
+def plot_fig5(
+    source: str | Path | pd.DataFrame,
+    path: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    bands: str = "paper",
+) -> Path:
+    """Fig. 5: success rate (last 100 episodes) over training frames.
+
+    Args:
+        source: A results root or a :func:`~codesign.experiments.analysis.fig5_curves`
+            frame.
+        path: Output PNG (a PDF is written beside it).
+        envs: Envs to draw (default: those in the data, in the paper's order).
+        bands: ``"paper"`` shades ±1 std only for the σ_ε > 0 variants (the paper
+            omits the others' for clarity), ``"all"`` for every variant, ``"none"``.
+
+    Returns:
+        The PNG path.
+    """
+    if bands not in ("paper", "all", "none"):
+        raise ValueError(f"bands must be 'paper', 'all' or 'none', got {bands!r}")
+    curves = (
+        source
+        if isinstance(source, pd.DataFrame)
+        else analysis.fig5_curves(source, envs=envs)
+    )
+    env_list = _env_order(envs if envs is not None else curves["env"]) or ["VPush"]
+    fig, axes = _subplots(1, len(env_list), (3.6 * len(env_list), 3.2))
+    for ax, env in zip(axes[0], env_list, strict=True):
+        data = curves[curves["env"] == env]
+        for v in PAPER_VARIANTS:
+            c = data[data["variant"] == v.name]
+            c = c[c["n_seeds"] > 0]
+            if c.empty:
+                continue
+            x = c["frames"].to_numpy(dtype=float)
+            y = c["mean"].to_numpy(dtype=float)
+            n = int(c["n_seeds"].max())
+            ax.plot(x, y, color=_COLORS[v.name], label=f"{v.label} (n={n})")
+            if bands == "all" or (bands == "paper" and v.pert):
+                s = np.nan_to_num(c["std"].to_numpy(dtype=float))
+                ax.fill_between(x, y - s, y + s, color=_COLORS[v.name], alpha=0.2, lw=0)
+        if data.empty:
+            _no_data(ax)
+        ax.set_title(
+            f"{ENV_LABELS.get(env, env)} (σ_ε = {PAPER_TRAIN_SIGMA.get(env, '?')})"
+        )
+        ax.set_xlabel("training frames")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+        if not data.empty:
+            ax.legend(fontsize=7, loc="lower right")
+    axes[0][0].set_ylabel("success rate")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fig6(
+    source: str | Path | pd.DataFrame,
+    path: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    bands: str = "paper",
+) -> Path:
+    """Fig. 6: test success rate against the test disturbance σ_ε.
+
+    The line is the mean over seeds of the per-seed success rates (equal to the pooled
+    rate when every seed has the same rollouts), the band ±1 std over seeds; the dotted
+    line marks the training σ_ε.
+
+    Args:
+        source: A results root or a :func:`~codesign.experiments.analysis.fig6_curves`
+            frame.
+        path: Output PNG (a PDF is written beside it).
+        envs: Envs to draw (default: those in the data, in the paper's order).
+        bands: As in :func:`plot_fig5`.
+
+    Returns:
+        The PNG path.
+    """
+    if bands not in ("paper", "all", "none"):
+        raise ValueError(f"bands must be 'paper', 'all' or 'none', got {bands!r}")
+    curves = (
+        source
+        if isinstance(source, pd.DataFrame)
+        else analysis.fig6_curves(source, envs=envs)
+    )
+    env_list = _env_order(envs if envs is not None else curves["env"]) or ["VPush"]
+    fig, axes = _subplots(1, len(env_list), (3.6 * len(env_list), 3.2))
+    for ax, env in zip(axes[0], env_list, strict=True):
+        data = curves[curves["env"] == env]
+        for v in PAPER_VARIANTS:
+            c = data[data["variant"] == v.name].sort_values("sigma")
+            if c.empty:
+                continue
+            x = c["sigma"].to_numpy(dtype=float)
+            y = c["mean"].to_numpy(dtype=float)
+            n = int(c["n_seeds"].max())
+            ax.plot(x, y, marker=".", color=_COLORS[v.name], label=f"{v.label} (n={n})")
+            if bands == "all" or (bands == "paper" and v.pert):
+                s = np.nan_to_num(c["std"].to_numpy(dtype=float))
+                ax.fill_between(x, y - s, y + s, color=_COLORS[v.name], alpha=0.2, lw=0)
+        if env in PAPER_TRAIN_SIGMA:
+            ax.axvline(PAPER_TRAIN_SIGMA[env], color="0.4", ls=":", lw=1)
+        if data.empty:
+            _no_data(ax)
+        else:
+            ax.legend(fontsize=7, loc="lower left")
+        ax.set_title(ENV_LABELS.get(env, env))
+        ax.set_xlabel("test disturbance σ_ε")
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(alpha=0.3)
+    axes[0][0].set_ylabel("success rate")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# =====================================================================================
+# Table I
+# =====================================================================================
+def _fmt(mean: float, std: float, digits: int = 2) -> str:
+    if not math.isfinite(mean):
+        return "–"
+    s = f"{mean:.{digits}f}"
+    return f"{s} ± {std:.{digits}f}" if math.isfinite(std) else s
+
+
+def _cell_lines(rec: pd.Series, q: str) -> list[str]:
+    """Our value, its CI and seeds, the paper's value and the difference."""
+    n = int(rec["n_seeds"])
+    if n == 0:
+        return ["missing", "n = 0"]
+    lines = [_fmt(rec[f"{q}_mean"], rec[f"{q}_std"])]
+    lo, hi = rec[f"{q}_ci_low"], rec[f"{q}_ci_high"]
+    ci = f"[{lo:.2f}, {hi:.2f}]" if math.isfinite(lo) else "[–]"
+    lines.append(f"{ci}, n = {n}")
+    pm, ps = rec.get(f"paper_{q}_mean", math.nan), rec.get(f"paper_{q}_std", math.nan)
+    if math.isfinite(pm):
+        d = rec[f"{q}_mean"] - pm
+        lines.append(f"paper {_fmt(pm, ps)} (Δ {d:+.2f})")
+    return lines
+
+
+def _n_roll_lines(t: pd.DataFrame, row: str) -> list[str]:
+    """The row's N̄_roll over the envs with data; the paper's on a method's first row."""
+    cells = t[(t["row"] == row) & (t["n_seeds"] > 0)]
+    if cells.empty:
+        lines = ["missing"]
+    else:
+        mean = float(cells["n_roll_mean"].mean())
+        cens = int(cells["n_roll_censored"].sum())
+        lines = [f"{mean:.0f}", f"{len(cells)} env(s), {cens} censored"]
+    spec = next((r for r in PAPER_ROWS if r.name == row), None)
+    first = next((r.name for r in PAPER_ROWS if spec and r.method == spec.method), None)
+    if spec is not None and row == first:
+        lines.append(f"paper {PAPER_N_ROLL[spec.method]}")
+    return lines
+
+
+def table1_display(
+    source: str | Path | pd.DataFrame, *, sep: str = "\n"
+) -> pd.DataFrame:
+    """Table I as strings, laid out like the paper's.
+
+    Rows are the seven methods; columns ``(env, "Q_s5")``, ``(env, "Q_e5")`` per env
+    and ``N̄_roll`` (the row's N̄_roll averaged over the envs with data). A cell holds
+    mean ± std over seeds, the bootstrap CI with the number of seeds, and the paper's
+    mean ± std with the difference (ours − paper), joined by ``sep``.
+
+    Args:
+        source: A results root or a :func:`~codesign.experiments.analysis.table1` frame.
+        sep: Line separator inside a cell (``"<br>"`` for Markdown).
+    """
+    t = source if isinstance(source, pd.DataFrame) else analysis.table1(source)
+    env_list = _env_order(t["env"]) if len(t) else []
+    rows = list(dict.fromkeys(t["row"])) if len(t) else [r.name for r in PAPER_ROWS]
+    labels = {r.name: r.label for r in PAPER_ROWS}
+    cols = pd.MultiIndex.from_tuples(
+        [(ENV_LABELS.get(e, e), q) for e in env_list for q in ("Q_s5", "Q_e5")]
+        + [("", "N̄_roll")]
+    )
+    body = []
+    for row in rows:
+        line = []
+        for env in env_list:
+            rec = t[(t["row"] == row) & (t["env"] == env)]
+            for q in ("q_s5", "q_e5"):
+                line.append(sep.join(_cell_lines(rec.iloc[0], q)) if len(rec) else "–")
+        line.append(sep.join(_n_roll_lines(t, row)))
+        body.append(line)
+    return pd.DataFrame(body, index=[labels.get(r, r) for r in rows], columns=cols)
+
+
+def table1_markdown(source: str | Path | pd.DataFrame) -> str:
+    """Table I as a Markdown table (cells with ``<br>`` line breaks).
+
+    pandas' own ``to_markdown`` needs ``tabulate``, which codesign does not depend on.
+    """
+    d = table1_display(source, sep="<br>")
+    head = ["Method"] + [f"{env} {q}".strip() for env, q in d.columns]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for label, vals in zip(d.index, d.to_numpy(), strict=True):
+        lines.append("| " + " | ".join([str(label), *map(str, vals)]) + " |")
+    return "\n".join(lines)
+
+
+def plot_table1(source: str | Path | pd.DataFrame, path: str | Path) -> Path:
+    """Table I as a figure (PNG + PDF), in the layout of :func:`table1_display`."""
+    d = table1_display(source, sep="\n")
+    head = [f"{env}\n{q}".strip() for env, q in d.columns]
+    n_cols = len(head)
+    fig, axes = _subplots(1, 1, (1.9 + 1.75 * n_cols, 0.7 + 0.62 * (len(d) + 1)))
+    ax = axes[0][0]
+    ax.axis("off")
+    tab = ax.table(
+        cellText=d.to_numpy().tolist(),
+        rowLabels=list(d.index),
+        colLabels=head,
+        loc="center",
+        cellLoc="center",
+    )
+    tab.auto_set_font_size(False)
+    tab.set_fontsize(6.5)
+    tab.scale(1.0, 3.2)
+    ax.set_title(
+        f"Table I: mean ± std over seeds, [{100 * analysis.BOOTSTRAP_LEVEL:.0f} % "
+        "bootstrap CI], paper value (Δ = ours − paper)",
+        fontsize=8,
+    )
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# =====================================================================================
+# Designs drawn as tools (Fig. 7)
+# =====================================================================================
+def _rot90(points: Sequence[Sequence[float]] | np.ndarray) -> np.ndarray:
+    """Turn a tool frame that opens along +x into one that opens upwards (+y)."""
+    p = np.asarray(points, dtype=float)
+    return np.stack([-p[:, 1], p[:, 0]], axis=1)
+
+
+def _box(centre: Sequence[float], half: Sequence[float], angle: float) -> np.ndarray:
+    """Rectangle corners: ``half`` = (along, across) half extents, ``angle`` in rad."""
+    c, s = math.cos(angle), math.sin(angle)
+    hx, hy = half
+    corners = np.array([(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)])
+    rot = np.array([[c, -s], [s, c]])
+    return corners @ rot.T + np.asarray(centre, dtype=float)
+
+
+def _scoop_polygons(design: Sequence[float]) -> list[np.ndarray]:
+    from codesign.envs.scoop import FINGER_THICKNESS, tip_arc
+
+    l6, kappa = (float(v) for v in design)
+    arc = tip_arc(l6, kappa)
+    # Side view (x across the gripper, z up): the left tip in its joint frame (x
+    # inward, z down the finger); a box's local axes are rotated by its pitch about +y.
+    left = []
+    for (cx, _, cz), phi, (hx, _, hz) in zip(
+        arc.centres, arc.pitch, arc.half_extents, strict=True
+    ):
+        c, s = math.cos(phi), math.sin(phi)
+        local = np.array([(-hx, -hz), (hx, -hz), (hx, hz), (-hx, hz)])
+        left.append(
+            np.stack(
+                [
+                    local[:, 0] * c + local[:, 1] * s + cx,
+                    -local[:, 0] * s + local[:, 1] * c + cz,
+                ],
+                axis=1,
+            )
+        )
+    left.append(arc.chisel[:3][:, [0, 2]])
+    t = FINGER_THICKNESS / 2
+    left.append(
+        np.array(
+            [(-t, 0.0), (t, 0.0), (t, _SCOOP_FINGER_SHOWN), (-t, _SCOOP_FINGER_SHOWN)]
+        )
+    )
+    reach = float(max(arc.points[:, 0].max(), 0.0))
+    half_gap = reach + _SCOOP_GAP_MARGIN
+    out = []
+    for poly in left:
+        out.append(np.stack([poly[:, 0] - half_gap, poly[:, 1]], axis=1))
+        out.append(np.stack([half_gap - poly[:, 0], poly[:, 1]], axis=1))
+    return out
+
+
+def tool_polygons(env: str, design: Sequence[float]) -> list[np.ndarray]:
+    """The tool of a design as filled polygons, from the env's own geometry.
+
+    Frames (the env's length unit, y up): Catch's basket in its body frame; the V of
+    VPush and the U of Panda UPush with the apex at the origin, turned so the mouth
+    opens upwards; Scoop's two fingertips seen from the side (tips pointing down,
+    opened so they do not touch), with a stub of each finger.
+
+    Args:
+        env: Env id or short name.
+        design: The design in physical units.
+
+    Returns:
+        A list of ``k x 2`` vertex arrays.
+    """
+    name = env_short(env)
+    if name == "Catch":
+        from codesign.envs.catch import basket_pieces
+
+        _, pieces = basket_pieces(design)
+        return [np.asarray(p, dtype=float) for p in pieces]
+    if name == "VPush":
+        from codesign.envs.vpush import finger_polygons
+
+        return [_rot90(p) for p in finger_polygons(float(design[0]))]
+    if name == "PandaUPush":
+        from codesign.envs.panda_upush import u_tool_boxes
+
+        return [
+            _rot90(_box(centre, half[:2], yaw))
+            for half, centre, yaw in u_tool_boxes(design)
+        ]
+    if name == "Scoop":
+        return _scoop_polygons(design)
+    raise ValueError(
+        f"no tool drawing for env {env!r}; choose one of {', '.join(PAPER_ENVS)}"
+    )
+
+
+def _extent(polys: Iterable[np.ndarray], margin: float = 0.08) -> tuple[tuple, tuple]:
+    pts = np.vstack(list(polys))
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    size = float(max(hi - lo))
+    pad = margin * size + 1e-9
+    mid = 0.5 * (lo + hi)
+    half = 0.5 * size + pad
+    return (mid[0] - half, mid[0] + half), (mid[1] - half, mid[1] + half)
+
+
+def draw_design(
+    env: str,
+    design: Sequence[float],
+    *,
+    width: int = 240,
+    extent: tuple[tuple[float, float], tuple[float, float]] | None = None,
+) -> np.ndarray:
+    """A design drawn as its tool (see :func:`tool_polygons`), as an image.
+
+    Args:
+        env: Env id or short name.
+        design: The design in physical units.
+        width: Image width in pixels.
+        extent: ``((x_min, x_max), (y_min, y_max))`` in the env's length unit; the
+            default fits the tool. Pass one extent to draw several designs to scale.
+
+    Returns:
+        ``H x W x 3`` uint8 image.
+    """
+    polys = tool_polygons(env, design)
+    xlim, ylim = extent if extent is not None else _extent(polys)
+    canvas = Canvas(xlim, ylim, width=width)
+    for p in polys:
+        canvas.polygon(p, fill=COLORS["tool"], outline=COLORS["text"])
+    return canvas.to_array()
+
+
+def _design_text(env: str, design: Sequence[float]) -> str:
+    from codesign.envs import env_class
+
+    env_id = next((e for e in PAPER_ENV_IDS if env_short(e) == env), None)
+    if env_id is None:
+        return ", ".join(f"{v:.3g}" for v in design)
+    space = env_class(env_id).design_space
+    return ", ".join(f"{n}={v:.3g}" for n, v in zip(space.names, design, strict=True))
+
+
+def plot_fig7(
+    root: str | Path,
+    path: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    row: str = "mtbo_wlt1_b1",
+    seed: int | None = None,
+    max_panels: int = 4,
+) -> Path:
+    """Fig. 7: the designs d_i* of one run over its iterations, with test success.
+
+    One row of panels per env (the paper: MTBO, w < 1, β = 1), drawn to one scale per
+    env; each panel is annotated with i, the test success q_suc of d_i* and the
+    rollouts charged so far. The run and panels are chosen by
+    :func:`~codesign.experiments.analysis.fig7_snapshots`.
+
+    Returns:
+        The PNG path.
+    """
+    root = Path(root)
+    env_list = (
+        _env_order(envs)
+        if envs is not None
+        else _env_order(
+            p.name for p in sorted((root / "table1").glob("*")) if p.is_dir()
+        )
+    )
+    snaps = {
+        e: analysis.fig7_snapshots(root, e, row=row, seed=seed, max_panels=max_panels)
+        for e in env_list
+    }
+    if not env_list:
+        fig, axes = _subplots(1, 1, (5.0, 1.5))
+        axes[0][0].axis("off")
+        _no_data(axes[0][0], f"no Table I runs under {root}")
+        return _save(fig, path)
+    n_rows = len(env_list)
+    fig, axes = _subplots(n_rows, max_panels, (2.3 * max_panels, 2.6 * n_rows))
+    for ax in axes.flat:
+        ax.axis("off")
+    for r, env in enumerate(env_list):
+        s = snaps[env]
+        if not s:
+            _no_data(axes[r][0], f"{ENV_LABELS.get(env, env)}: no run of {row}")
+            continue
+        extent = _extent(
+            [p for snap in s for p in tool_polygons(env, snap.design)], margin=0.05
+        )
+        for c, snap in enumerate(s):
+            ax = axes[r][c]
+            ax.imshow(draw_design(env, snap.design, width=220, extent=extent))
+            ax.set_title(
+                f"{ENV_LABELS.get(env, env)}  i = {snap.iteration + 1}\n"
+                f"q_suc = {snap.test_success:.2f}, {snap.rollouts_total} rollouts",
+                fontsize=7,
+            )
+            ax.text(
+                0.5,
+                -0.04,
+                _design_text(env, snap.design),
+                fontsize=6,
+                ha="center",
+                va="top",
+                transform=ax.transAxes,
+            )
+        axes[r][0].text(
+            -0.08,
+            0.5,
+            f"seed {s[0].seed}",
+            rotation=90,
+            fontsize=7,
+            ha="right",
+            va="center",
+            transform=axes[r][0].transAxes,
+        )
+    fig.tight_layout()
+    return _save(fig, path)

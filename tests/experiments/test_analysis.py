@@ -1,0 +1,277 @@
+"""Table I, N_roll, the bootstrap and the claims' tests against hand-computed values."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from results_tree import HIST, make_tree
+
+from codesign.experiments import analysis, paper
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_tree(tmp_path_factory.mktemp("results"))
+
+
+def _cell(table: pd.DataFrame, row: str, env: str = "VPush") -> pd.Series:
+    sel = table[(table["row"] == row) & (table["env"] == env)]
+    assert len(sel) == 1
+    return sel.iloc[0]
+
+
+# -- Q_s5, Q_e5, N_roll on hand-made histories ----------------------------------------
+def test_q_s5_q_e5_n_roll_by_hand() -> None:
+    y = HIST[("mtbo_wlt1_b1", 0)]
+    r = [15 * (i + 1) for i in range(len(y))]
+    # (0.2 + 0.4 + 0.6 + 0.8 + 0.6) / 5 and (0.8 + 0.84 + 0.84 + 0.88 + 0.84) / 5
+    assert analysis.q_s5(y) == pytest.approx(0.52)
+    assert analysis.q_e5(y) == pytest.approx(0.84)
+    # |y - 0.84| <= 0.05 from iteration 5 on (iteration 4 is 0.6): 6 x 15 rollouts.
+    assert analysis.n_roll(y, r) == (90.0, True)
+    # τ = 0.25 lets 0.6 in; 0.4 at iteration 1 is the last outside: 3 x 15.
+    assert analysis.n_roll(y, r, tol=0.25) == (45.0, True)
+    # τ = 0.02: 0.88 at iteration 10 is outside, then 0.84: 12 x 15.
+    assert analysis.n_roll(y, r, tol=0.02) == (180.0, True)
+    # An explicit final value.
+    assert analysis.n_roll(y, r, final=0.6, tol=0.01) == (180.0, False)
+
+
+def test_q_e5_is_the_real_last_five_not_40_45() -> None:
+    y = np.zeros(50)
+    y[45:] = 1.0
+    assert analysis.q_e5(y) == 1.0  # the reference's [40:45] would give 0
+    assert analysis.q_s5(y) == 0.0
+    assert analysis.q_e5([0.5, 0.7]) == pytest.approx(0.6)  # fewer than five: all
+
+
+def test_n_roll_censored_and_edge_cases() -> None:
+    y = [0.5] * 9 + [
+        0.9
+    ]  # final (4 x 0.5 + 0.9) / 5 = 0.58; the last point is 0.32 off
+    r = list(range(10, 110, 10))
+    assert analysis.n_roll(y, r) == (100.0, False)
+    assert analysis.n_roll([0.7] * 6, r[:6]) == (
+        10.0,
+        True,
+    )  # flat: the first iteration
+    assert analysis.n_roll([], []) == (pytest.approx(math.nan, nan_ok=True), False)
+    with pytest.raises(ValueError, match="lengths differ"):
+        analysis.n_roll([0.1, 0.2], [1])
+
+
+def test_time_to_target() -> None:
+    assert analysis.time_to_target([0.2, 0.5, 0.9, 0.6], [10, 20, 30, 40], 0.8) == (
+        30.0,
+        True,
+    )
+    assert analysis.time_to_target([0.2, 0.5], [10, 20], 0.8) == (20.0, False)
+
+
+# -- bootstrap -----------------------------------------------------------------------
+def test_bootstrap_ci_contains_mean_and_is_seeded() -> None:
+    x = [0.84, 0.9, 0.8, 0.62, 0.88]
+    lo, hi = analysis.bootstrap_ci(x)
+    assert lo <= np.mean(x) <= hi and lo < hi
+    assert min(x) <= lo and hi <= max(x)
+    assert analysis.bootstrap_ci(x) == (lo, hi)  # same seed, same CI
+    assert analysis.bootstrap_ci(x, seed=1) != (lo, hi)
+    lo80, hi80 = analysis.bootstrap_ci(x, level=0.8)
+    assert lo <= lo80 and hi80 <= hi
+    assert all(math.isnan(v) for v in analysis.bootstrap_ci([0.5]))
+    assert analysis.bootstrap_ci([0.5, 0.5]) == (0.5, 0.5)
+    with pytest.raises(ValueError, match="level"):
+        analysis.bootstrap_ci(x, level=95)
+
+
+# -- Table I from the tree -----------------------------------------------------------
+def test_table1_cells_equal_hand_values(tree: Path) -> None:
+    t = analysis.table1(tree)
+    assert list(dict.fromkeys(t["row"])) == [r.name for r in paper.PAPER_ROWS]
+    c = _cell(t, "mtbo_wlt1_b1")
+    assert c["n_seeds"] == 3 and c["seeds"] == [0, 1, 2]
+    q_s5 = [0.52, 0.66, 0.68]  # seeds 0, 1, 2
+    assert c["q_s5_mean"] == pytest.approx(np.mean(q_s5))
+    assert c["q_s5_std"] == pytest.approx(np.std(q_s5, ddof=1))
+    assert c["q_e5_mean"] == pytest.approx(np.mean([0.84, 0.9, 0.8]))
+    # N_roll per seed: 90 (see above), 75 (0.9 from iteration 4), 60 (0.8 from 3).
+    assert c["n_roll_mean"] == pytest.approx(75.0)
+    assert c["n_roll_censored"] == 0
+    assert c["q_e5_ci_low"] <= c["q_e5_mean"] <= c["q_e5_ci_high"]
+    assert (c["paper_q_s5_mean"], c["paper_q_e5_std"]) == (0.82, 0.03)
+    assert c["iterations"] == 12 and c["rollouts_total"] == 180
+
+
+def test_table1_reports_missing_and_partial(tree: Path) -> None:
+    t = analysis.table1(tree)
+    empty = _cell(t, "mtbo_wlt1_b0")
+    assert empty["n_seeds"] == 0 and math.isnan(empty["q_e5_mean"])
+    assert empty["paper_q_e5_mean"] == 0.84  # the paper's value is still beside it
+    part = _cell(t, "mtbo_w1_b1")
+    assert part["n_seeds"] == 3 and part["n_partial"] == 1
+    assert 3 not in part["seeds"]
+    with_partial = _cell(analysis.table1(tree, include_partial=True), "mtbo_w1_b1")
+    assert with_partial["n_seeds"] == 4
+    one = _cell(t, "bo_wlt1_b1")
+    assert one["n_seeds"] == 1 and math.isnan(one["q_e5_std"])
+    assert math.isnan(one["q_e5_ci_low"])
+
+
+def test_coverage_reports_missing_partial_complete(tree: Path) -> None:
+    s = analysis.coverage_summary(analysis.coverage(tree))
+    row = s.set_index(["kind", "cell"])
+    assert row.loc[
+        ("fig5", "rob1-pert1"), ["complete", "partial", "missing"]
+    ].tolist() == [
+        2,
+        1,
+        0,
+    ]
+    assert row.loc[("fig5", "rob0-pert0"), "missing"] == 1
+    # Table I seeds found anywhere: 0-3 (seed 3 only in mtbo_w1_b1, partial).
+    assert row.loc[("table1", "mtbo_wlt1_b0"), "missing"] == 4
+    assert row.loc[("table1", "mtbo_w1_b1"), "partial"] == 1
+    assert row.loc[("table1", "bo_w1_b1"), "seeds_complete"] == [0]
+    assert row.loc[("fig6", "rob1-pert1"), "complete"] == 3
+    # Explicit expected seeds: seed 4 is missing everywhere.
+    s5 = analysis.coverage_summary(analysis.coverage(tree, seeds=range(5)))
+    assert (s5["missing"] >= 1).all()
+
+
+def test_n_roll_summary(tree: Path) -> None:
+    s = analysis.n_roll_summary(analysis.table1(tree)).set_index("method")
+    # MTBO's w < 1 cells: mtbo_wlt1_b0 (no data) and mtbo_wlt1_b1 (75).
+    assert s.loc["mtbo", "n_roll"] == pytest.approx(75.0)
+    # GA seeds: final 0.9 from iteration 7 (8 x 120), 0.8 from 2 (3 x 120), 0 (120).
+    assert s.loc["ga", "n_roll"] == pytest.approx((960 + 360 + 120) / 3)
+    assert s.loc["bo", "paper_n_roll"] == 690 and s.loc["ga", "n_envs"] == 1
+
+
+def test_unreadable_files_are_skipped(tmp_path: Path) -> None:
+    d = tmp_path / "table1" / "VPush" / "ga_wlt1_b1"
+    d.mkdir(parents=True)
+    (d / "seed0.json").write_text("{not json")
+    (d / "seed1.json").write_text(json.dumps({"format_version": 999}))
+    assert analysis.table1_seeds(tmp_path).empty
+    assert analysis.table1(tmp_path)["n_seeds"].sum() == 0
+
+
+def test_empty_root(tmp_path: Path) -> None:
+    assert analysis.fig5_curves(tmp_path).empty
+    assert analysis.fig6_curves(tmp_path).empty
+    assert analysis.table1(tmp_path).empty
+    assert analysis.coverage(tmp_path).empty
+    assert analysis.claim_b(tmp_path).empty
+    assert analysis.fig7_snapshots(tmp_path, "VPush") == []
+
+
+# -- Figs. 5-7 data ------------------------------------------------------------------
+def test_fig5_curves(tree: Path) -> None:
+    c = analysis.fig5_curves(tree, n_points=7)  # grid 0, 100, ..., 600 frames
+    v = c[c["variant"] == "rob1-pert1"].set_index("frames")
+    # Rates at 300 frames: 0.2 + 0.05 seed + 0.3 for seeds 0, 1, 2.
+    assert v.loc[300.0, "mean"] == pytest.approx(0.55)
+    assert v.loc[300.0, "std"] == pytest.approx(0.05)
+    assert v.loc[300.0, "n_seeds"] == 3
+    assert v.loc[600.0, "n_seeds"] == 2  # seed 2 stopped at 400 frames
+    assert v.loc[100.0, "n_seeds"] == 0  # no finished episode in the first batch
+    done = analysis.fig5_curves(tree, n_points=7, complete_only=True)
+    assert done[done["variant"] == "rob1-pert1"]["n_seeds"].max() == 2
+
+
+def test_fig6_curves(tree: Path) -> None:
+    c = analysis.fig6_curves(tree).set_index(["variant", "sigma"])
+    assert c.loc[("rob1-pert1", 0.5), "pooled_rate"] == pytest.approx(25 / 30)
+    assert c.loc[("rob1-pert1", 0.5), "n_rollouts"] == 30
+    assert c.loc[("rob0-pert0", 0.9), "mean"] == pytest.approx(5 / 30)
+    assert c.loc[("rob0-pert0", 0.9), "std"] == pytest.approx(
+        np.std([0.2, 0.1, 0.2], ddof=1)
+    )
+
+
+def test_fig7_snapshots(tree: Path) -> None:
+    s = analysis.fig7_snapshots(tree, "codesign/VPush-v0")
+    assert [x.iteration for x in s] == [0, 3, 6, 9]  # d_i* changes every 3 iterations
+    assert s[0].seed == 0 and s[1].design == pytest.approx((0.9,))
+    assert [x.test_success for x in s] == [0.2, 0.8, 0.88, 0.84]
+    assert s[-1].rollouts_total == 150
+    two = analysis.fig7_snapshots(tree, "VPush", max_panels=2)
+    assert [x.iteration for x in two] == [0, 9]
+    with pytest.raises(ValueError, match="no run of seed 7"):
+        analysis.fig7_snapshots(tree, "VPush", seed=7)
+
+
+# -- the claims ----------------------------------------------------------------------
+def test_claim_a_direction(tree: Path) -> None:
+    a = analysis.claim_a(tree).set_index(["method", "metric"])
+    m = a.loc[("mtbo", "q_e5")]
+    assert m["n_wlt1"] == 3 and m["n_w1"] == 3 and m["diff"] > 0
+    assert m["welch_p"] < 0.05
+    assert m["mwu_p"] == pytest.approx(1 / 20)  # exact: the most extreme of C(6, 3)
+    assert math.isnan(a.loc[("bo", "q_e5"), "welch_p"])  # one seed a side: no test
+    assert a.loc[("ga", "q_e5"), "n_w1"] == 0
+    # The same data with the rows swapped points the other way.
+    per_seed = analysis.table1_seeds(tree)
+    swap = {"mtbo_wlt1_b1": "mtbo_w1_b1", "mtbo_w1_b1": "mtbo_wlt1_b1"}
+    per_seed["row"] = per_seed["row"].replace(swap)
+    b = analysis.claim_a(tree, per_seed=per_seed).set_index(["method", "metric"])
+    assert b.loc[("mtbo", "q_e5"), "welch_p"] > 0.9
+    assert b.loc[("mtbo", "q_e5"), "mwu_p"] == pytest.approx(1.0)
+
+
+def test_claim_b_direction(tree: Path) -> None:
+    b = analysis.claim_b(tree)
+    assert set(b["other"]) == {"rob0-pert1", "rob1-pert0", "rob0-pert0"}
+    assert (b["diff"] > 0).all() and (b["welch_p"] < 0.01).all()
+    assert b["mwu_p"].tolist() == pytest.approx([1 / 20] * len(b))
+    sweep = b[(b["aggregate"] == "sweep") & (b["other"] == "rob0-pert1")].iloc[0]
+    # Per seed, the mean over σ = 0.5 and 0.9: (8 + 7) / 20, (8 + 6) / 20, (9 + 7) / 20.
+    assert sweep["mean_ref"] == pytest.approx(np.mean([0.75, 0.7, 0.8]))
+    assert sweep["n_sigmas"] == 2
+    train = b[(b["aggregate"] == "train") & (b["other"] == "rob0-pert1")].iloc[0]
+    assert train["sigma"] == 0.5  # VPush trains at σ_ε = 0.5
+    flipped = analysis.claim_b(tree, reference="rob0-pert0")
+    assert (flipped["diff"] < 0).all() and (flipped["welch_p"] > 0.9).all()
+
+
+def test_claim_c_direction_and_censoring(tree: Path) -> None:
+    c = analysis.claim_c(tree).iloc[0]
+    assert c["target"] == pytest.approx(np.mean([0.9, 0.8, 0.8]))
+    # MTBO reaches 0.833 at 90 and 75 rollouts; seed 2 (0.8) is censored at 180.
+    assert c["times_mtbo"] == [90.0, 75.0, 180.0] and c["reached_mtbo"] == 2
+    # GA: seed 0 reaches 0.9 at iteration 7 (960); seeds 1, 2 never (censored, 1440).
+    assert c["times_ga"] == [960.0, 1440.0, 1440.0] and c["reached_ga"] == 1
+    assert c["mwu_p"] == pytest.approx(1 / 20)
+    assert c["logrank_z"] > 0 and c["logrank_p"] < 0.1
+    swapped = analysis.claim_c(tree, mtbo_row="ga_wlt1_b1", ga_row="mtbo_wlt1_b1")
+    assert swapped.iloc[0]["logrank_z"] < 0
+
+
+# -- the paper's data and the runner's config agree ----------------------------------
+def test_paper_data_matches_runner_config_and_envs() -> None:
+    from codesign.envs import env_class
+
+    config = pytest.importorskip("codesign.experiments.config")
+
+    assert [r.name for r in paper.PAPER_ROWS] == list(config.TABLE1_ROWS)
+    for r in paper.PAPER_ROWS:
+        c = config.TABLE1_ROWS[r.name]
+        assert (r.method, r.w_lt1, r.beta) == (c.method, c.w_lt1, c.beta)
+        assert r.policy_variant == c.variant
+        assert set(paper.PAPER_TABLE1[r.name]) == set(paper.PAPER_ENVS)
+    assert [v.name for v in paper.PAPER_VARIANTS] == list(config.VARIANTS)
+    for v in paper.PAPER_VARIANTS:
+        c = config.VARIANTS[v.name]
+        assert v.rob == (c.w_rob is None) and v.pert == (c.disturbance_sigma is None)
+    for env_id in paper.PAPER_ENV_IDS:
+        short = paper.env_short(env_id)
+        assert short == config.short_name(env_id)
+        assert (
+            paper.PAPER_TRAIN_SIGMA[short]
+            == env_class(env_id).default_disturbance_sigma
+        )

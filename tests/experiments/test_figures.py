@@ -1,0 +1,131 @@
+"""Every figure function writes a non-empty PNG (and PDF) from a hand-made tree."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+from results_tree import make_tree, write_result
+
+from codesign.envs import env_class
+from codesign.envs.rendering import COLORS
+from codesign.experiments import analysis, figures, paper
+
+# Valid designs per env (physical units); the middle of the box and two others.
+DESIGNS = {
+    "Catch": [
+        [7.0, 7.0, 7.0, 2.0, 2.0],
+        [5.0, 9.0, 6.0, 1.6, 3.0],
+        [10.0, 5.0, 5.0, 3.1, 2.5],
+    ],
+    "VPush": [[0.3], [1.5], [2.8]],
+    "PandaUPush": [
+        [1.0, 0.5, 0.06, 0.03],
+        [1.57, 0.0, 0.085, 0.04],
+        [2.6, 1.0, 0.12, 0.0],
+    ],
+    "Scoop": [[0.03, 0.0], [0.045, 15.0], [0.06, 30.0]],
+}
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_tree(tmp_path_factory.mktemp("results"))
+
+
+def _png_ok(path: Path) -> None:
+    assert path.suffix == ".png" and path.stat().st_size > 2000
+    assert path.with_suffix(".pdf").stat().st_size > 1000
+    with Image.open(path) as im:
+        assert im.size[0] > 100 and im.size[1] > 100
+
+
+def test_fig5_fig6_table1_write_pngs(tree: Path, tmp_path: Path) -> None:
+    _png_ok(figures.plot_fig5(tree, tmp_path / "fig5.png"))
+    _png_ok(figures.plot_fig5(tree, tmp_path / "fig5b", bands="all"))
+    _png_ok(figures.plot_fig6(tree, tmp_path / "fig6.png"))
+    curves = analysis.fig6_curves(tree)
+    _png_ok(figures.plot_fig6(curves, tmp_path / "fig6c.png", envs=["VPush", "Catch"]))
+    _png_ok(figures.plot_table1(tree, tmp_path / "table1.png"))
+    with pytest.raises(ValueError, match="bands"):
+        figures.plot_fig5(tree, tmp_path / "x.png", bands="some")
+
+
+def test_figures_of_an_empty_tree_say_no_data(tmp_path: Path) -> None:
+    plots = (figures.plot_fig5, figures.plot_fig6, figures.plot_fig7)
+    for plot in (*plots, figures.plot_table1):
+        _png_ok(plot(tmp_path, tmp_path / f"{plot.__name__}.png"))
+    md = figures.table1_markdown(tmp_path)
+    assert md.count("missing") == len(paper.PAPER_ROWS) and "paper 1140" in md
+
+
+def test_table1_markdown_has_ours_paper_ci_and_seeds(tree: Path) -> None:
+    md = figures.table1_markdown(tree)
+    lines = md.splitlines()
+    assert len(lines) == 2 + len(paper.PAPER_ROWS)
+    assert lines[0].startswith("| Method | VPush Q_s5 | VPush Q_e5 | N̄_roll")
+    mtbo = next(line for line in lines if line.startswith("| MTBO, w < 1, β = 1 |"))
+    # Q_s5 over seeds 0-2 is 0.62 ± 0.09; the paper's is 0.82 ± 0.11.
+    assert "0.62 ± 0.09<br>[" in mtbo and "n = 3" in mtbo
+    assert "paper 0.82 ± 0.11 (Δ -0.20)" in mtbo
+    assert "75<br>" in mtbo  # N̄_roll
+    first = next(line for line in lines if line.startswith("| MTBO, w < 1, β = 0 |"))
+    assert "missing" in first and "paper 650" in first
+    d = figures.table1_display(tree)
+    assert d.shape == (7, 3) and d.index[0] == "MTBO, w < 1, β = 0"
+
+
+@pytest.mark.parametrize("env", sorted(DESIGNS))
+def test_draw_design_every_env(env: str) -> None:
+    env_id = next(e for e in paper.PAPER_ENV_IDS if paper.env_short(e) == env)
+    space = env_class(env_id).design_space
+    images = []
+    for d in DESIGNS[env]:
+        space.validate(d)  # the designs drawn are designs of the env
+        img = figures.draw_design(env_id, d, width=200)
+        assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[1] == 200
+        tool = np.all(img == np.array(COLORS["tool"], dtype=np.uint8), axis=-1)
+        assert 0.005 < tool.mean() < 0.8, (env, d, tool.mean())
+        images.append(img)
+    # Different designs give different drawings.
+    assert not np.array_equal(images[0], images[-1])
+    # To a shared scale, a drawing keeps its size whatever the other designs are.
+    polys = [p for d in DESIGNS[env] for p in figures.tool_polygons(env, d)]
+    xs, ys = np.vstack(polys).T
+    extent = ((xs.min(), xs.max()), (ys.min(), ys.max()))
+    assert figures.draw_design(env, DESIGNS[env][0], extent=extent).shape[1] == 240
+
+
+@pytest.mark.parametrize("alpha", [0.5, 1.5, 2.5])
+def test_vpush_drawing_is_the_envs_v_mouth_up(alpha: float) -> None:
+    from codesign.envs.vpush import FINGER_LENGTH, FINGER_THICKNESS
+
+    pts = np.vstack(figures.tool_polygons("VPush", [alpha]))
+    c, s = np.cos(alpha / 2), np.sin(alpha / 2)
+    # Apex at the origin, tips up at L cos(α/2), outer corners at ±(L sin + t cos).
+    assert pts[:, 1].max() == pytest.approx(FINGER_LENGTH * c)
+    assert np.ptp(pts[:, 0]) == pytest.approx(
+        2 * (FINGER_LENGTH * s + FINGER_THICKNESS * c)
+    )
+
+
+def test_tool_polygons_unknown_env() -> None:
+    with pytest.raises(ValueError, match="no tool drawing"):
+        figures.tool_polygons("Pendulum", [1.0])
+
+
+def test_fig7_for_all_four_envs(tmp_path: Path) -> None:
+    for env, designs in DESIGNS.items():
+        hist = [0.3, 0.5, 0.5, 0.7, 0.8, 0.8]
+        steps = [designs[0], designs[0], designs[1], designs[1], designs[2], designs[2]]
+        path = tmp_path / "table1" / env / "mtbo_wlt1_b1" / "seed0.json"
+        write_result(path, "mtbo", 0, hist, True, designs=steps)
+    out = figures.plot_fig7(tmp_path, tmp_path / "fig7.png")
+    _png_ok(out)
+    with Image.open(out) as im:
+        assert im.size[1] > 4 * 200  # one row of panels per env
+    snaps = analysis.fig7_snapshots(tmp_path, "Scoop")
+    assert [s.iteration for s in snaps] == [0, 2, 4]
+    assert [s.test_success for s in snaps] == [0.3, 0.5, 0.8]
