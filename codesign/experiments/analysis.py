@@ -1,7 +1,7 @@
 """The paper's statistics from a results tree: Figs. 5–6 data, Table I, N_roll, claims.
 
 Every function here is a pure function of a results root laid out as in
-``/work/notes/results-schema.md`` (no simulation, no training): it reads what is there,
+``docs/results-schema.md`` (no simulation, no training): it reads what is there,
 tolerates what is not (a missing seed, a partial unit) and says so, with the number of
 seeds behind every number. Seeds are the unit of replication throughout: a statistic
 is computed per seed first, then summarised over seeds.

@@ -3,7 +3,7 @@
 Data only, no logic: the seven Table I rows with the paper's Q_s5 / Q_e5 (mean ± std
 over 5 seeds) per environment, its N̄_roll per method, the four policy variants of
 Figs. 5–6 and their disturbance settings. The row and variant names are the directory
-names of the results tree (``/work/notes/results-schema.md``): ``table1/<Env>/<row>/``
+names of the results tree (``docs/results-schema.md``): ``table1/<Env>/<row>/``
 and ``fig5/<Env>/<variant>/``.
 """
 

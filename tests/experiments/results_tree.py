@@ -1,4 +1,4 @@
-"""A hand-made results tree (``/work/notes/results-schema.md``) for the analysis tests.
+"""A hand-made results tree (``docs/results-schema.md``) for the analysis tests.
 
 Every number in it is chosen by hand so that the tests can compute the expected
 statistics on paper. Written with the real writers (``OptimizationResult.save``, the
