@@ -6,7 +6,9 @@ Subcommands (``codesign <cmd> --help`` for each):
 * ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
 * ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair;
 * ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
-* ``ship RUN --name NAME``: copy a trained policy into the package with a model card.
+* ``ship RUN --name NAME``: copy a trained policy into the package with a model card;
+* ``experiment fig5|fig6|table1|fig7``: run (or resume) the paper's evaluation into a
+  results tree, on a local process pool or on Ray.
 
 The CLI holds no logic of its own: it parses, calls the library, and prints.
 """
@@ -219,6 +221,43 @@ def _cmd_ship(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- experiment ------------------------------------------------------------------
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from codesign.experiments.runner import (
+        ExperimentError,
+        plan_experiment,
+        run_experiment,
+    )
+
+    selection = {
+        "envs": args.env,
+        "seeds": args.seeds,
+        "variants": args.variants,
+        "rows": args.rows,
+    }
+    if args.dry_run:
+        plan = plan_experiment(args.kind, args.preset, **selection)
+        print(json.dumps(plan.to_dict(Path(args.root)), indent=2))
+        return 0
+    try:
+        report = run_experiment(
+            args.kind,
+            args.preset,
+            **selection,
+            root=args.root,
+            backend=args.backend,
+            max_workers=args.workers,
+            ray_address=args.ray_address,
+            progress=not args.quiet,
+        )
+    except ExperimentError as exc:
+        print(json.dumps(exc.report.to_dict(), indent=2))
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(json.dumps(report.to_dict(), indent=2))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="codesign",
@@ -300,6 +339,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--command", help="the training command (default: command.txt)")
     p.add_argument("--dest", help="target folder (default: codesign/policies)")
     p.set_defaults(func=_cmd_ship)
+
+    # Choices spelled out here: importing codesign.experiments would pull torch into
+    # every CLI start. The config validates variants and rows (and lists them).
+    p = sub.add_parser(
+        "experiment",
+        help="run or resume the paper's evaluation (Fig. 5/6/7, Table I)",
+        description="Plan an experiment's units (training, Fig. 6 points, optimiser "
+        "runs), skip the complete ones, resume the partial ones, and print a JSON "
+        "report. fig7 runs the Table I MTBO (w < 1, beta = 1) units.",
+    )
+    p.add_argument("kind", choices=["fig5", "fig6", "table1", "fig7"])
+    p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
+    p.add_argument("--env", nargs="+", help="environments (default: the preset's)")
+    p.add_argument("--seeds", type=int, nargs="+", help="seeds (default: the preset's)")
+    p.add_argument(
+        "--variants",
+        nargs="+",
+        help="fig5/fig6 variants: rob1-pert1 rob0-pert1 rob1-pert0 rob0-pert0 "
+        "(default: all)",
+    )
+    p.add_argument(
+        "--rows",
+        nargs="+",
+        help="table1 rows: mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 bo_wlt1_b1 bo_w1_b1 "
+        "ga_wlt1_b1 ga_w1_b1 (default: all)",
+    )
+    p.add_argument("--backend", default="local", choices=["local", "ray"])
+    p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")
+    p.add_argument("--workers", type=int, default=1, help="units run at once")
+    p.add_argument("--root", default="results", help="results tree (default results)")
+    p.add_argument(
+        "--dry-run", action="store_true", help="print the plan and unit states only"
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_experiment)
     return parser
 
 

@@ -1,0 +1,507 @@
+"""Declarative configs of the paper's evaluation: Fig. 5, Fig. 6, Table I and Fig. 7.
+
+An :class:`ExperimentConfig` names everything a run of one experiment kind does: the
+environments, the seeds, the policy variants (Fig. 5/6) or the Table I rows, and every
+budget (:class:`TrainingSettings`, :class:`SweepSettings`, :class:`DesignSettings`).
+:func:`experiment_config` builds one from a named preset:
+
+* ``"smoke"`` finishes in seconds to a couple of minutes on a 2-core machine: VPush
+  only, seeds 0 and 1, the PPO smoke preset, two σ_ε values and 3 rollouts a Fig. 6
+  point, 6 optimiser iterations (so the first five and the last five both exist) with
+  2 rollouts a pair and 2 test rollouts;
+* ``"paper"`` is the paper's protocol: the four environments, seeds 0-4, the PPO
+  paper presets trained for the x-ranges of the paper's Fig. 5 (:data:`FIG5_FRAMES`:
+  Catch 5e6, VPush 2.5e6, PandaUPush 1e6, Scoop 1.25e6 frames, where the PPO presets'
+  own budgets are Catch 6e6, VPush 4e6 (the shipped VPush policy), PandaUPush 1e6,
+  Scoop 2e6), the reference's σ_ε sweeps
+  (:data:`FIG6_SIGMAS`: Catch and VPush 0-0.9 step 0.1, Scoop 0-2.4 step 0.3,
+  PandaUPush 0-3.6 step 0.4) with 50 rollouts a point per seed (250 over 5 seeds), and
+  the reference's design optimisation settings
+  (:data:`codesign.experiments.design.PAPER_SETTINGS`: iterations, rollouts per pair,
+  test rollouts and w < 1 per env; β per Table I row).
+
+The four kinds share their training units: a Fig. 6 point and a Table I run use the
+Fig. 5 policy of their environment, variant and seed, so the training budget lives in
+one place (:class:`TrainingSettings`) whatever the kind. Fig. 7 has no units of its
+own: it reads the Table I MTBO (w < 1, β = 1) runs (:data:`FIG7_ROWS`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "FIG5_FRAMES",
+    "FIG6_SIGMAS",
+    "FIG7_ROWS",
+    "KINDS",
+    "PRESET_NAMES",
+    "TABLE1_ROWS",
+    "VARIANTS",
+    "DesignSettings",
+    "ExperimentConfig",
+    "SweepSettings",
+    "Table1Row",
+    "TrainingSettings",
+    "Variant",
+    "experiment_config",
+    "short_name",
+]
+
+KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7")
+PRESET_NAMES: tuple[str, ...] = ("smoke", "paper")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A training variant of Fig. 5/6: which reward weight and disturbance to change.
+
+    Attributes:
+        w_rob: Robustness reward weight; ``None`` keeps the env's default (> 0).
+        disturbance_sigma: Training disturbance σ_ε; ``None`` keeps the env's default.
+    """
+
+    w_rob: float | None
+    disturbance_sigma: float | None
+
+
+#: The four policy variants {w_rob > 0, = 0} x {σ_ε > 0, = 0} (results-schema names).
+VARIANTS: dict[str, Variant] = {
+    "rob1-pert1": Variant(None, None),
+    "rob0-pert1": Variant(0.0, None),
+    "rob1-pert0": Variant(None, 0.0),
+    "rob0-pert0": Variant(0.0, 0.0),
+}
+
+
+@dataclass(frozen=True)
+class Table1Row:
+    """A Table I row: optimiser, success weight w and design-score weight β.
+
+    Attributes:
+        method: ``"mtbo"``, ``"bo"`` or ``"ga"``.
+        w_lt1: ``True`` for w < 1 (the env's ``PAPER_SETTINGS`` w, the ``rob1-pert1``
+            policy), ``False`` for w = 1 (success only, the ``rob0-pert1`` policy).
+        beta: β ∈ [0, 1] (1: task mean, 0: worst task).
+    """
+
+    method: str
+    w_lt1: bool
+    beta: float
+
+    @property
+    def variant(self) -> str:
+        """The training variant whose policy this row optimises with."""
+        return "rob1-pert1" if self.w_lt1 else "rob0-pert1"
+
+
+#: The seven rows of SPEC §7 / the paper's Table I (results-schema directory names).
+TABLE1_ROWS: dict[str, Table1Row] = {
+    "mtbo_wlt1_b0": Table1Row("mtbo", True, 0.0),
+    "mtbo_wlt1_b1": Table1Row("mtbo", True, 1.0),
+    "mtbo_w1_b1": Table1Row("mtbo", False, 1.0),
+    "bo_wlt1_b1": Table1Row("bo", True, 1.0),
+    "bo_w1_b1": Table1Row("bo", False, 1.0),
+    "ga_wlt1_b1": Table1Row("ga", True, 1.0),
+    "ga_w1_b1": Table1Row("ga", False, 1.0),
+}
+
+#: Fig. 7 draws d_i* of the MTBO (w < 1, β = 1) runs of Table I.
+FIG7_ROWS: tuple[str, ...] = ("mtbo_wlt1_b1",)
+
+_ENV_IDS: tuple[str, ...] = (
+    "codesign/Catch-v0",
+    "codesign/VPush-v0",
+    "codesign/PandaUPush-v0",
+    "codesign/Scoop-v0",
+)
+
+#: Fig. 5 training frames per env: the x-ranges of the paper's Fig. 5 (Catch 5e6,
+#: VPush 2.5e6, PandaUPush 1e6, Scoop 1.25e6). The Table I and Fig. 6 policies are the
+#: same runs.
+FIG5_FRAMES: dict[str, int] = {
+    "codesign/Catch-v0": 5_000_000,
+    "codesign/VPush-v0": 2_500_000,
+    "codesign/PandaUPush-v0": 1_000_000,
+    "codesign/Scoop-v0": 1_250_000,
+}
+
+
+def _grid(stop: float, step: float) -> tuple[float, ...]:
+    n = round(stop / step)
+    return tuple(round(k * step, 6) for k in range(n + 1))
+
+
+#: Fig. 6 σ_ε sweeps of the reference (``experiments/perturb_test.sh``).
+FIG6_SIGMAS: dict[str, tuple[float, ...]] = {
+    "codesign/Catch-v0": _grid(0.9, 0.1),
+    "codesign/VPush-v0": _grid(0.9, 0.1),
+    "codesign/PandaUPush-v0": _grid(3.6, 0.4),
+    "codesign/Scoop-v0": _grid(2.4, 0.3),
+}
+
+
+def short_name(env_id: str) -> str:
+    """``"codesign/VPush-v0"`` -> ``"VPush"`` (the results tree's ``<Env>``)."""
+    return env_id.split("/")[-1].split("-v")[0]
+
+
+def _resolve_env(name: str) -> str:
+    from codesign.cli import resolve_env_id
+
+    try:
+        return resolve_env_id(name)
+    except SystemExit as exc:
+        raise ValueError(str(exc)) from None
+
+
+def _check_positive_int(name: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return value
+
+
+def _check_per_env(name: str, mapping: dict[str, Any], envs: tuple[str, ...]) -> None:
+    missing = [e for e in envs if e not in mapping]
+    if missing:
+        raise ValueError(
+            f"{name} has no entry for {missing}; give one per environment of the "
+            "experiment"
+        )
+
+
+@dataclass(frozen=True)
+class TrainingSettings:
+    """Budgets of the Fig. 5 training units (one PPO run per env, variant and seed).
+
+    Attributes:
+        ppo_preset: The :func:`codesign.policy.preset` name, ``"smoke"`` or
+            ``"paper"``.
+        total_frames: Frames per env id, overriding the preset's ``total_frames``;
+            an env not listed keeps the preset's.
+        overrides: Further :class:`~codesign.policy.PPOConfig` fields for every run.
+    """
+
+    ppo_preset: str = "paper"
+    total_frames: dict[str, int] = field(default_factory=dict)
+    overrides: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.ppo_preset not in PRESET_NAMES:
+            raise ValueError(
+                f"unknown PPO preset {self.ppo_preset!r}; choose one of {PRESET_NAMES}"
+            )
+        object.__setattr__(self, "total_frames", dict(self.total_frames))
+        object.__setattr__(self, "overrides", dict(self.overrides))
+        for env_id, frames in self.total_frames.items():
+            _check_positive_int(f"total_frames[{env_id!r}]", frames)
+        for key in ("env_id", "seed", "w_rob", "disturbance_sigma", "total_frames"):
+            if key in self.overrides:
+                raise ValueError(
+                    f"overrides may not set {key!r}: the runner sets it per unit "
+                    "(use total_frames for the frame budget)"
+                )
+
+    def ppo_config(self, env_id: str, variant: str, seed: int) -> Any:
+        """The :class:`~codesign.policy.PPOConfig` of one training unit."""
+        from codesign.policy.config import preset
+
+        v = VARIANTS[variant]
+        values: dict[str, Any] = dict(self.overrides)
+        if env_id in self.total_frames:
+            values["total_frames"] = self.total_frames[env_id]
+        return preset(
+            env_id,
+            self.ppo_preset,
+            seed=seed,
+            w_rob=v.w_rob,
+            disturbance_sigma=v.disturbance_sigma,
+            **values,
+        )
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """Budgets of the Fig. 6 units (one σ_ε point per env, variant and seed).
+
+    Attributes:
+        sigmas: The σ_ε values per env id (>= 0, distinct at 2 decimals: the file
+            name is ``sigma<σ:.2f>.json``).
+        rollouts_per_point: Rollouts per point and seed, one per random (design,
+            task) pair (the paper's 50, x 5 seeds = 250).
+    """
+
+    sigmas: dict[str, tuple[float, ...]] = field(
+        default_factory=lambda: dict(FIG6_SIGMAS)
+    )
+    rollouts_per_point: int = 50
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self,
+            "sigmas",
+            {k: tuple(float(s) for s in v) for k, v in self.sigmas.items()},
+        )
+        _check_positive_int("rollouts_per_point", self.rollouts_per_point)
+        for env_id, grid in self.sigmas.items():
+            if not grid:
+                raise ValueError(f"sigmas[{env_id!r}] is empty; give at least one σ_ε")
+            bad = [s for s in grid if not (math.isfinite(s) and s >= 0)]
+            if bad:
+                raise ValueError(f"sigmas[{env_id!r}] must be >= 0, got {bad}")
+            names = [f"{s:.2f}" for s in grid]
+            if len(set(names)) != len(names):
+                raise ValueError(
+                    f"sigmas[{env_id!r}] = {grid} has values equal at 2 decimals "
+                    "(they would share a result file); space them by >= 0.01"
+                )
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """Budgets of the Table I units (one optimiser run per env, row and seed).
+
+    An *iteration* is what :func:`codesign.bo.optimize` calls one: a pair for MTBO, a
+    design on every task for BO, a generation for GA; Q_s5 and Q_e5 are over the
+    first and the last five of them.
+
+    Attributes:
+        iterations: Iterations per env id (the reference's: 50, Scoop 30).
+        n_rollouts: Rollouts N per evaluated pair, per env id.
+        test_rollouts: Rollouts behind the test success of each d_i*, per env id.
+        method_iterations: Per-method exceptions to ``iterations``:
+            ``{method: {env_id: n}}`` (e.g. fewer GA generations); empty by default.
+        method_configs: Per-method config fields, ``{method: {field: value}}``, for
+            ``MTBOConfig`` / ``BOConfig`` / ``GAConfig``; a method not listed uses
+            :func:`~codesign.experiments.design.optimize_design`'s default (for MTBO
+            the count rule for λ_h).
+    """
+
+    iterations: dict[str, int] = field(default_factory=dict)
+    n_rollouts: dict[str, int] = field(default_factory=dict)
+    test_rollouts: dict[str, int] = field(default_factory=dict)
+    method_iterations: dict[str, dict[str, int]] = field(default_factory=dict)
+    method_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("iterations", "n_rollouts", "test_rollouts"):
+            mapping = dict(getattr(self, name))
+            object.__setattr__(self, name, mapping)
+            for env_id, value in mapping.items():
+                _check_positive_int(f"{name}[{env_id!r}]", value)
+        methods = {r.method for r in TABLE1_ROWS.values()}
+        for name in ("method_iterations", "method_configs"):
+            mapping = {k: dict(v) for k, v in getattr(self, name).items()}
+            object.__setattr__(self, name, mapping)
+            unknown = set(mapping) - methods
+            if unknown:
+                raise ValueError(
+                    f"{name} names unknown methods {sorted(unknown)}; use "
+                    f"{sorted(methods)}"
+                )
+        for method, per_env in self.method_iterations.items():
+            for env_id, value in per_env.items():
+                _check_positive_int(f"method_iterations[{method!r}][{env_id!r}]", value)
+
+    def budget(self, env_id: str, method: str) -> int:
+        """Iterations of a ``method`` run on ``env_id``."""
+        return self.method_iterations.get(method, {}).get(
+            env_id, self.iterations[env_id]
+        )
+
+    @classmethod
+    def paper(cls, env_ids: tuple[str, ...]) -> DesignSettings:
+        """The reference's settings (``design.PAPER_SETTINGS``)."""
+        from codesign.experiments.design import PAPER_SETTINGS
+
+        return cls(
+            iterations={e: PAPER_SETTINGS[e].iterations for e in env_ids},
+            n_rollouts={e: PAPER_SETTINGS[e].n_rollouts for e in env_ids},
+            test_rollouts={e: PAPER_SETTINGS[e].test_rollouts for e in env_ids},
+        )
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: its kind, what it covers and every budget.
+
+    Build it with :func:`experiment_config` (a named preset plus selections); the
+    constructor validates it either way.
+
+    Attributes:
+        kind: ``"fig5"`` (training curves), ``"fig6"`` (success against σ_ε),
+            ``"table1"`` (design optimisation) or ``"fig7"`` (the Table I MTBO
+            w < 1, β = 1 runs).
+        preset: The preset it was built from (recorded, not interpreted).
+        envs: Environment ids.
+        seeds: Non-negative integer seeds; every unit's randomness derives from its
+            seed.
+        variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6``.
+        rows: Table I rows (:data:`TABLE1_ROWS`) for ``table1`` / ``fig7``;
+            empty: all seven (for ``fig7``, :data:`FIG7_ROWS`).
+        training: The Fig. 5 training budget (shared by every kind).
+        sweep: The Fig. 6 budget.
+        design: The Table I budget.
+    """
+
+    kind: str
+    preset: str
+    envs: tuple[str, ...]
+    seeds: tuple[int, ...]
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    rows: tuple[str, ...] = ()
+    training: TrainingSettings = field(default_factory=TrainingSettings)
+    sweep: SweepSettings = field(default_factory=SweepSettings)
+    design: DesignSettings = field(default_factory=DesignSettings)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(
+                f"unknown experiment kind {self.kind!r}; choose one of {list(KINDS)}"
+            )
+        envs = tuple(_resolve_env(e) for e in self.envs)
+        if not envs:
+            raise ValueError("envs is empty; name at least one environment")
+        if len(set(envs)) != len(envs):
+            raise ValueError(f"envs {list(self.envs)} names an environment twice")
+        object.__setattr__(self, "envs", envs)
+        seeds = tuple(self.seeds)
+        if not seeds:
+            raise ValueError("seeds is empty; give at least one seed, e.g. seeds=(0,)")
+        for s in seeds:
+            if isinstance(s, bool) or not isinstance(s, int) or s < 0:
+                raise ValueError(f"seeds must be integers >= 0, got {s!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"seeds {list(seeds)} repeat a seed")
+        object.__setattr__(self, "seeds", seeds)
+        if not self.rows:
+            rows = FIG7_ROWS if self.kind == "fig7" else tuple(TABLE1_ROWS)
+            object.__setattr__(self, "rows", rows)
+        for name, known in (("variants", VARIANTS), ("rows", TABLE1_ROWS)):
+            chosen = tuple(getattr(self, name))
+            if not chosen:
+                raise ValueError(f"{name} is empty; choose from {list(known)}")
+            unknown = [c for c in chosen if c not in known]
+            if unknown:
+                raise ValueError(f"unknown {name} {unknown}; choose from {list(known)}")
+            object.__setattr__(self, name, chosen)
+        if self.kind == "fig7" and set(self.rows) - set(FIG7_ROWS):
+            raise ValueError(
+                f"fig7 reads the Table I rows {list(FIG7_ROWS)} only, got "
+                f"{list(self.rows)}; run kind 'table1' for the other rows"
+            )
+        if self.kind == "fig6":
+            _check_per_env("sweep.sigmas", self.sweep.sigmas, envs)
+        if self.kind in ("table1", "fig7"):
+            for name in ("iterations", "n_rollouts", "test_rollouts"):
+                _check_per_env(f"design.{name}", getattr(self.design, name), envs)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready description (the dry-run plan prints it); per-env budgets
+        are listed for this config's envs only."""
+
+        def mine(mapping: dict[str, Any]) -> dict[str, Any]:
+            return {k: v for k, v in mapping.items() if k in self.envs}
+
+        return {
+            "kind": self.kind,
+            "preset": self.preset,
+            "envs": list(self.envs),
+            "seeds": list(self.seeds),
+            "variants": list(self.variants),
+            "rows": list(self.rows),
+            "training": {
+                "ppo_preset": self.training.ppo_preset,
+                "total_frames": mine(self.training.total_frames),
+                "overrides": dict(self.training.overrides),
+            },
+            "sweep": {
+                "sigmas": {k: list(v) for k, v in mine(self.sweep.sigmas).items()},
+                "rollouts_per_point": self.sweep.rollouts_per_point,
+            },
+            "design": {
+                "iterations": mine(self.design.iterations),
+                "n_rollouts": mine(self.design.n_rollouts),
+                "test_rollouts": mine(self.design.test_rollouts),
+                "method_iterations": {
+                    m: mine(v) for m, v in self.design.method_iterations.items()
+                },
+                "method_configs": dict(self.design.method_configs),
+            },
+        }
+
+
+def _smoke_sigmas(env_ids: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
+    # The first and the middle value of the paper's sweep (0 and about the training
+    # σ_ε): both ends of the comparison the figure makes.
+    return {
+        e: (FIG6_SIGMAS[e][0], FIG6_SIGMAS[e][len(FIG6_SIGMAS[e]) // 2])
+        for e in env_ids
+    }
+
+
+def experiment_config(
+    kind: str,
+    preset: str = "paper",
+    *,
+    envs: tuple[str, ...] | list[str] | None = None,
+    seeds: tuple[int, ...] | list[int] | None = None,
+    variants: tuple[str, ...] | list[str] | None = None,
+    rows: tuple[str, ...] | list[str] | None = None,
+) -> ExperimentConfig:
+    """The config of an experiment kind from a named preset.
+
+    Args:
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"`` or ``"fig7"``.
+        preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets) or ``"paper"`` (all four
+            envs, seeds 0-4, the paper's budgets; see the module docstring).
+        envs: Environments (short names or ids) instead of the preset's.
+        seeds: Seeds instead of the preset's.
+        variants: Training variants (Fig. 5/6) instead of all four.
+        rows: Table I rows instead of all seven (``fig7`` always uses
+            :data:`FIG7_ROWS`).
+
+    Raises:
+        ValueError: an unknown kind, preset, env, variant or row, or an empty list;
+            the message lists the valid choices.
+    """
+    if preset not in PRESET_NAMES:
+        raise ValueError(
+            f"unknown preset {preset!r}; choose one of {list(PRESET_NAMES)}"
+        )
+    if rows is not None and not rows:
+        raise ValueError(f"rows is empty; choose from {list(TABLE1_ROWS)}")
+    if envs is not None:
+        env_ids = tuple(_resolve_env(e) for e in envs)
+    elif preset == "smoke":
+        env_ids = ("codesign/VPush-v0",)
+    else:
+        env_ids = _ENV_IDS
+    if seeds is None:
+        seeds = (0, 1) if preset == "smoke" else (0, 1, 2, 3, 4)
+    known = [e for e in env_ids if e in FIG6_SIGMAS]
+    if preset == "smoke":
+        training = TrainingSettings(ppo_preset="smoke")
+        sweep = SweepSettings(sigmas=_smoke_sigmas(tuple(known)), rollouts_per_point=3)
+        design = DesignSettings(
+            iterations=dict.fromkeys(env_ids, 6),
+            n_rollouts=dict.fromkeys(env_ids, 2),
+            test_rollouts=dict.fromkeys(env_ids, 2),
+        )
+    else:
+        training = TrainingSettings(ppo_preset="paper", total_frames=dict(FIG5_FRAMES))
+        sweep = SweepSettings(sigmas=dict(FIG6_SIGMAS), rollouts_per_point=50)
+        design = DesignSettings.paper(tuple(known))
+    return ExperimentConfig(
+        kind=kind,
+        preset=preset,
+        envs=env_ids,
+        seeds=tuple(seeds),
+        variants=tuple(variants) if variants is not None else tuple(VARIANTS),
+        rows=tuple(rows) if rows is not None else (),
+        training=training,
+        sweep=sweep,
+        design=design,
+    )

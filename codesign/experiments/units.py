@@ -1,0 +1,564 @@
+"""Units of work of the paper's evaluation, each a resumable job with a stable key.
+
+A unit is the smallest independent piece of an experiment: one training run
+(:class:`TrainUnit`, Fig. 5), one σ_ε point of one policy (:class:`SweepUnit`, Fig. 6)
+or one optimiser run (:class:`DesignUnit`, Table I and Fig. 7). Its ``key`` is its
+path in the results tree (``notes/results-schema.md``), its ``deps`` are the keys of
+the units whose output it reads, and
+
+* :meth:`Unit.state` says ``"complete"``, ``"partial"`` or ``"missing"`` from the
+  files alone (cheap: JSON only), and raises :class:`UnitConfigError` if the files were
+  made with another config;
+* :meth:`Unit.run` is idempotent: a complete unit returns at once, a partial one
+  resumes (training: ``train(resume=True)``; optimisation:
+  ``optimize_design(resume=True)``; a Fig. 6 point is recomputed, it is cheap).
+
+Every result is a deterministic function of the unit's config: all randomness derives
+from the unit's seed, never from the order or the process it runs in. Every unit
+records its config, seed, package versions and the git revision beside its results.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+import os
+import shutil
+import subprocess
+import tempfile
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from codesign.experiments.config import TABLE1_ROWS, short_name
+
+__all__ = [
+    "DesignUnit",
+    "State",
+    "SweepUnit",
+    "TrainUnit",
+    "Unit",
+    "UnitConfigError",
+    "git_revision",
+    "pair_rollouts",
+    "train_key",
+    "write_json",
+]
+
+State = Literal["complete", "partial", "missing"]
+UNIT_FILE = "unit.json"
+FIG6_PROTOCOL = "random pairs, one rollout each (codesign.policy.model_card)"
+
+
+class UnitConfigError(ValueError):
+    """A unit's files in the results tree were made with a different config."""
+
+
+@functools.cache
+def git_revision() -> str:
+    """``git rev-parse HEAD`` of the codesign source tree, or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def _versions() -> dict[str, str]:
+    from codesign.policy.checkpoint import package_versions
+
+    return package_versions()
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Write JSON atomically (temporary file in the same folder, then rename)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh, indent=1)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _read_json(path: Path) -> dict[str, Any] | None:
+    try:
+        with path.open() as fh:
+            return json.load(fh)
+    except FileNotFoundError:
+        return None
+    except json.JSONDecodeError as exc:
+        raise UnitConfigError(
+            f"{path} is not valid JSON ({exc}); delete it to recompute the unit"
+        ) from exc
+
+
+def _finite_or_none(x: float) -> float | None:
+    """JSON has no NaN: a rate over no episodes is ``null``."""
+    return float(x) if math.isfinite(x) else None
+
+
+def _plain(d: dict[str, Any]) -> dict[str, Any]:
+    """Through JSON, so a fresh description compares equal to a loaded one."""
+    return json.loads(json.dumps(d))
+
+
+def _diff(stored: dict[str, Any], fresh: dict[str, Any]) -> list[str]:
+    keys = sorted(set(stored) | set(fresh))
+    return [k for k in keys if stored.get(k) != fresh.get(k)]
+
+
+def _mismatch(where: Path, fields: list[str]) -> UnitConfigError:
+    return UnitConfigError(
+        f"{where} was made with a different config (differs in {fields}); use another "
+        "results root (--root), or delete it to recompute"
+    )
+
+
+class Unit(ABC):
+    """A resumable, idempotent piece of an experiment (see the module docstring)."""
+
+    #: Path of the unit in the results tree, relative to the root.
+    key: str
+    #: Keys of the units this one reads.
+    deps: tuple[str, ...] = ()
+    #: CPUs the unit keeps busy (the Ray backend reserves them).
+    cpus: int = 1
+
+    @abstractmethod
+    def describe(self) -> dict[str, Any]:
+        """The unit's config as a JSON-ready dict (stored as ``"unit"``)."""
+
+    @abstractmethod
+    def state(self, root: Path) -> State:
+        """``"complete"``, ``"partial"`` or ``"missing"``, from the files under root.
+
+        Raises:
+            UnitConfigError: the files were made with another config.
+        """
+
+    @abstractmethod
+    def run(self, root: Path) -> bool:
+        """Compute what is missing; ``False`` if the unit was already complete."""
+
+    def is_complete(self, root: str | Path) -> bool:
+        """Whether the unit's results under ``root`` are complete for this config."""
+        return self.state(Path(root)) == "complete"
+
+    def _record(self, complete: bool, **extra: Any) -> dict[str, Any]:
+        return {
+            "unit": self.describe(),
+            "complete": complete,
+            "versions": _versions(),
+            "git": git_revision(),
+            **extra,
+        }
+
+
+# -- Fig. 5: training -------------------------------------------------------------
+def train_key(env_id: str, variant: str, seed: int) -> str:
+    """Key of the training unit of an env, variant and seed."""
+    return f"fig5/{short_name(env_id)}/{variant}/seed{seed}"
+
+
+@dataclass(frozen=True)
+class TrainUnit(Unit):
+    """One PPO training run: ``fig5/<Env>/<variant>/seed<k>/``.
+
+    Attributes:
+        env_id: The environment.
+        variant: The training variant (``rob1-pert1``, ...).
+        seed: The run's seed (``ppo.seed``).
+        ppo: The full training config (its ``seed`` equals ``seed``).
+    """
+
+    env_id: str
+    variant: str
+    seed: int
+    ppo: Any  # PPOConfig; typed loosely so this module imports without torch
+
+    def __post_init__(self) -> None:
+        if self.ppo.seed != self.seed or self.ppo.env_id != self.env_id:
+            raise ValueError("ppo.seed and ppo.env_id must equal the unit's")
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        return train_key(self.env_id, self.variant, self.seed)
+
+    @property
+    def cpus(self) -> int:  # type: ignore[override]
+        return max(1, int(self.ppo.n_workers))
+
+    @property
+    def policy_key(self) -> str:
+        """The final policy's path relative to the root."""
+        return f"{self.key}/policy.pt"
+
+    def describe(self) -> dict[str, Any]:
+        return _plain(
+            {
+                "kind": "fig5",
+                "key": self.key,
+                "env_id": self.env_id,
+                "variant": self.variant,
+                "seed": self.seed,
+                "ppo": self.ppo.to_dict(),
+            }
+        )
+
+    def state(self, root: Path) -> State:
+        from codesign.policy.config import PPOConfig
+
+        folder = Path(root) / self.key
+        stored = _read_json(folder / UNIT_FILE)
+        if stored is None:
+            return "partial" if (folder / "checkpoint.pt").exists() else "missing"
+        old, new = dict(stored["unit"]), self.describe()
+        # Normalise through PPOConfig so a field added later (with its default) does
+        # not orphan earlier runs; the trainer checks the same way on resume.
+        old_ppo = PPOConfig.from_dict(old.pop("ppo")).to_dict()
+        new_ppo = dict(new.pop("ppo"))
+        old_frames, new_frames = (
+            old_ppo.pop("total_frames"),
+            new_ppo.pop("total_frames"),
+        )
+        fields = _diff(old, new) + [f"ppo.{k}" for k in _diff(old_ppo, new_ppo)]
+        if fields:
+            raise _mismatch(folder, fields)
+        if new_frames < old_frames:
+            raise UnitConfigError(
+                f"{folder} was trained for {old_frames} frames, more than the "
+                f"{new_frames} asked for; use another results root, or delete it"
+            )
+        if new_frames > old_frames:
+            return "partial"  # training resumes and extends the run
+        if stored.get("complete") and (folder / "policy.pt").exists():
+            return "complete"
+        return "partial"
+
+    def run(self, root: Path) -> bool:
+        from codesign.policy import train
+
+        if self.state(root) == "complete":
+            return False
+        folder = Path(root) / self.key
+        if (folder / "policy.pt").exists() and not (folder / "checkpoint.pt").exists():
+            # Without the checkpoint the trainer would start afresh and overwrite the
+            # finished policy (e.g. a results tree committed without checkpoints).
+            raise UnitConfigError(
+                f"{folder} has a policy but no checkpoint.pt to resume from; delete "
+                "the folder to retrain from scratch, or keep its total_frames"
+            )
+        write_json(folder / UNIT_FILE, self._record(False, wall_time_s=None))
+        result = train(self.ppo, folder, resume=True, progress=False)
+        write_json(
+            folder / UNIT_FILE,
+            self._record(
+                True,
+                wall_time_s=round(result.wall_time, 3),
+                frames=result.frames,
+                success_rate_100=_finite_or_none(result.success_rate_100),
+            ),
+        )
+        return True
+
+
+# -- Fig. 6: success against σ_ε ---------------------------------------------------
+def pair_rollouts(
+    policy: Any, n: int, *, seed: int, sigma: float | None
+) -> tuple[list[bool], list[float]]:
+    """Per-rollout success and robustness over ``n`` random design-task pairs.
+
+    The protocol and seeds of :func:`codesign.policy.model_card.random_pair_success`
+    (the reference's Fig. 6 protocol: design and task re-sampled per episode, one
+    rollout each, deterministic actions): pair ``j`` and its rollout seed depend only
+    on ``(seed, j)``, so the first ``m`` rollouts of a larger point equal a smaller
+    one, and every variant and σ_ε meets the same pairs (common random numbers).
+    """
+    import numpy as np
+
+    from codesign.policy import PolicyEvaluator
+    from codesign.policy.evaluator import TEST_STREAM
+    from codesign.policy.model_card import CARD_STREAM
+
+    ev = PolicyEvaluator(policy, n_rollouts=1, sigma=sigma, seed=seed)
+    jobs = []
+    for j in range(n):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, CARD_STREAM, j]))
+        design = ev.design_space.sample(rng)
+        task = ev.task_space.sample(rng)
+        # The evaluator's rollout seed for stream TEST + CARD, task key 0, index j.
+        ss = np.random.SeedSequence([seed, TEST_STREAM + CARD_STREAM, 0, j])
+        jobs.append((design, task, int(ss.generate_state(1)[0])))
+    try:
+        results = ev.run(jobs)
+    finally:
+        ev.close()
+    return [bool(r.success) for r in results], [float(r.robustness) for r in results]
+
+
+@dataclass(frozen=True)
+class SweepUnit(Unit):
+    """One Fig. 6 point: ``fig6/<Env>/<variant>/seed<k>/sigma<σ:.2f>.json``.
+
+    Attributes:
+        env_id: The environment.
+        variant: The policy's training variant.
+        seed: The seed of the policy and of the rollouts.
+        sigma: Disturbance σ_ε during the rollouts.
+        n: Rollouts (one per random design-task pair).
+        train_key: Key of the :class:`TrainUnit` whose policy is rolled out.
+        train_frames: That unit's frame budget (part of this unit's config: a policy
+            trained further makes this point stale, which :meth:`state` reports).
+    """
+
+    env_id: str
+    variant: str
+    seed: int
+    sigma: float
+    n: int
+    train_key: str
+    train_frames: int
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        env = short_name(self.env_id)
+        return f"fig6/{env}/{self.variant}/seed{self.seed}/sigma{self.sigma:.2f}"
+
+    @property
+    def deps(self) -> tuple[str, ...]:  # type: ignore[override]
+        return (self.train_key,)
+
+    def path(self, root: Path) -> Path:
+        return Path(root) / f"{self.key}.json"
+
+    def describe(self) -> dict[str, Any]:
+        return _plain(
+            {
+                "kind": "fig6",
+                "key": self.key,
+                "env_id": self.env_id,
+                "variant": self.variant,
+                "seed": self.seed,
+                "sigma": self.sigma,
+                "n": self.n,
+                "policy": f"{self.train_key}/policy.pt",
+                "policy_total_frames": self.train_frames,
+                "protocol": FIG6_PROTOCOL,
+                "deterministic_actions": True,
+            }
+        )
+
+    def state(self, root: Path) -> State:
+        stored = _read_json(self.path(root))
+        if stored is None:
+            return "missing"
+        fields = _diff(stored.get("unit", {}), self.describe())
+        if fields:
+            raise _mismatch(self.path(root), fields)
+        return "complete" if len(stored.get("successes", [])) == self.n else "partial"
+
+    def run(self, root: Path) -> bool:
+        from codesign.policy import UniversalPolicy
+
+        if self.state(root) == "complete":
+            return False
+        import time
+
+        import torch
+
+        t0 = time.perf_counter()
+        policy = UniversalPolicy.load(
+            Path(root) / self.train_key / "policy.pt", env_id=self.env_id
+        )
+        # Small float64 MLP calls: one thread is fastest, and units run side by side.
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)
+        try:
+            successes, robustness = pair_rollouts(
+                policy, self.n, seed=self.seed, sigma=self.sigma
+            )
+        finally:
+            torch.set_num_threads(threads)
+        record = {
+            "unit": self.describe(),
+            "sigma": self.sigma,
+            "n": self.n,
+            "successes": successes,
+            "success_rate": sum(successes) / len(successes),
+            "robustness": robustness,
+            "versions": _versions(),
+            "git": git_revision(),
+            "wall_time_s": round(time.perf_counter() - t0, 3),
+        }
+        write_json(self.path(root), record)
+        return True
+
+
+# -- Table I / Fig. 7: design optimisation ----------------------------------------
+@dataclass(frozen=True)
+class DesignUnit(Unit):
+    """One optimiser run: ``table1/<Env>/<row>/seed<k>.json`` (+ ``.unit.json``).
+
+    While it runs, its resumable result lives in ``seed<k>.partial/``; on completion
+    the :class:`~codesign.bo.OptimizationResult` JSON (and its plot) move to
+    ``seed<k>.json`` (``seed<k>.png``). The evaluation uses the env's default σ_ε.
+
+    Attributes:
+        env_id: The environment.
+        row: The Table I row (``mtbo_wlt1_b1``, ...).
+        seed: Seed of the optimiser and of the evaluator's rollouts; the policy is
+            the training unit of the same seed.
+        w: Weight of success in S_w.
+        budget: Optimiser iterations.
+        n_rollouts: Rollouts N per evaluated pair.
+        test_rollouts: Rollouts behind the test success of each d_i*.
+        train_key: Key of the :class:`TrainUnit` whose policy is used.
+        train_frames: That unit's frame budget (see :class:`SweepUnit`).
+        method_config: Fields of the method's config; ``None`` for
+            ``optimize_design``'s default.
+    """
+
+    env_id: str
+    row: str
+    seed: int
+    w: float
+    budget: int
+    n_rollouts: int
+    test_rollouts: int
+    train_key: str
+    train_frames: int
+    method_config: dict[str, Any] | None = None
+
+    @property
+    def method(self) -> str:
+        return TABLE1_ROWS[self.row].method
+
+    @property
+    def beta(self) -> float:
+        return TABLE1_ROWS[self.row].beta
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        return f"table1/{short_name(self.env_id)}/{self.row}/seed{self.seed}"
+
+    @property
+    def deps(self) -> tuple[str, ...]:  # type: ignore[override]
+        return (self.train_key,)
+
+    def paths(self, root: Path) -> dict[str, Path]:
+        base = Path(root) / self.key
+        partial = base.with_name(base.name + ".partial")
+        return {
+            "result": base.with_name(base.name + ".json"),
+            "unit": base.with_name(base.name + ".unit.json"),
+            "plot": base.with_name(base.name + ".png"),
+            "partial_dir": partial,
+            "partial": partial / f"{self.method}-seed{self.seed}.json",
+            "partial_plot": partial / f"{self.method}-seed{self.seed}.png",
+        }
+
+    def describe(self) -> dict[str, Any]:
+        return _plain(
+            {
+                "kind": "table1",
+                "key": self.key,
+                "env_id": self.env_id,
+                "row": self.row,
+                "method": self.method,
+                "w": self.w,
+                "beta": self.beta,
+                "sigma": None,
+                "seed": self.seed,
+                "budget": self.budget,
+                "n_rollouts": self.n_rollouts,
+                "test_rollouts": self.test_rollouts,
+                "method_config": self.method_config,
+                "policy": f"{self.train_key}/policy.pt",
+                "policy_total_frames": self.train_frames,
+            }
+        )
+
+    def state(self, root: Path) -> State:
+        p = self.paths(root)
+        stored = _read_json(p["unit"])
+        if stored is None:
+            return "partial" if p["partial"].exists() else "missing"
+        fields = _diff(stored.get("unit", {}), self.describe())
+        if fields:
+            raise _mismatch(p["unit"], fields)
+        if stored.get("complete") and p["result"].exists():
+            return "complete"
+        return "partial"
+
+    def run(self, root: Path) -> bool:
+        from codesign.experiments.design import optimize_design
+        from codesign.policy import UniversalPolicy
+        from codesign.policy.checkpoint import load_checkpoint
+
+        if self.state(root) == "complete":
+            return False
+        p = self.paths(root)
+        p["partial_dir"].mkdir(parents=True, exist_ok=True)
+        if p["result"].exists() and not p["partial"].exists():
+            # Killed between moving the result and marking the unit complete: resume
+            # from the moved file (it is finished, so no iteration is redone).
+            os.replace(p["result"], p["partial"])
+        write_json(p["unit"], self._record(False, wall_time_s=None))
+        policy_key = f"{self.train_key}/policy.pt"
+        # The policy's recorded source is its key, not an absolute path, so the
+        # result does not depend on where the results tree lives.
+        policy = UniversalPolicy(
+            load_checkpoint(Path(root) / policy_key, env_id=self.env_id),
+            source=policy_key,
+        )
+        config = None
+        if self.method_config is not None:
+            from codesign.bo import METHODS
+
+            config = METHODS[self.method][0](**self.method_config)
+        result = optimize_design(
+            self.env_id,
+            self.method,
+            policy=policy,
+            budget=self.budget,
+            w=self.w,
+            beta=self.beta,
+            sigma=None,
+            seed=self.seed,
+            n_rollouts=self.n_rollouts,
+            test_rollouts=self.test_rollouts,
+            out_dir=p["partial_dir"],
+            resume=True,
+            config=config,
+        )
+        if p["partial_plot"].exists():
+            os.replace(p["partial_plot"], p["plot"])
+        os.replace(p["partial"], p["result"])
+        wall = sum(r.wall_time_s for r in result.iterations)
+        write_json(
+            p["unit"],
+            self._record(
+                True,
+                wall_time_s=round(wall, 3) if math.isfinite(wall) else None,
+                rollouts=int(result.iterations[-1].rollouts_total),
+                iterations=len(result.iterations),
+            ),
+        )
+        shutil.rmtree(p["partial_dir"], ignore_errors=True)
+        return True

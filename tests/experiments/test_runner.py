@@ -1,0 +1,327 @@
+"""The experiment runner end to end: CLI, results tree, skip, recompute, kill, Ray.
+
+One smoke results tree (VPush, seed 0, the smoke budgets) is built once per module by
+the CLI in subprocesses: ``table1`` (which trains the two policies it needs first),
+``fig7`` (all reused), ``fig5`` (the two other variants) and ``fig6``. The other tests
+rerun, delete, kill and compare against it.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+
+from codesign.bo import OptimizationResult
+from codesign.cli import main
+from codesign.experiments import run_experiment
+from codesign.policy.model_card import random_pair_success
+from codesign.policy.trainer import LOG_FIELDS
+from codesign.policy.universal import UniversalPolicy
+
+SMOKE = ["--preset", "smoke", "--env", "VPush", "--seeds", "0"]
+SEL: dict[str, Any] = {"envs": ["VPush"], "seeds": [0]}
+VARIANTS = ("rob1-pert1", "rob0-pert1", "rob1-pert0", "rob0-pert0")
+ROWS = (
+    "mtbo_wlt1_b0",
+    "mtbo_wlt1_b1",
+    "mtbo_w1_b1",
+    "bo_wlt1_b1",
+    "bo_w1_b1",
+    "ga_wlt1_b1",
+    "ga_w1_b1",
+)
+WALL = {"wall_time", "fps", "wall_time_s"}
+
+
+def cli(*args: str, env: dict[str, str] | None = None) -> dict[str, Any]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "codesign.cli", "experiment", *args, "--quiet"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    return json.loads(proc.stdout)  # stdout holds the report and nothing else
+
+
+def snapshot(root: Path) -> dict[str, int]:
+    return {
+        str(p.relative_to(root)): p.stat().st_mtime_ns
+        for p in root.rglob("*")
+        if p.is_file()
+    }
+
+
+def progress_rows(path: Path) -> list[dict[str, str]]:
+    with path.open() as fh:
+        return [
+            {k: v for k, v in r.items() if k not in WALL} for r in csv.DictReader(fh)
+        ]
+
+
+def no_wall(d: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in d.items() if k not in WALL}
+
+
+def same_training(a: Path, b: Path) -> None:
+    assert progress_rows(a / "progress.csv") == progress_rows(b / "progress.csv")
+    pa = torch.load(a / "policy.pt", weights_only=True)
+    pb = torch.load(b / "policy.pt", weights_only=True)
+    for k, v in pa["actor"].items():
+        assert torch.equal(v, pb["actor"][k]), k
+
+
+@pytest.fixture(scope="module")
+def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    root = tmp_path_factory.mktemp("results")
+    t0 = time.perf_counter()
+    reports = {"table1": cli("table1", *SMOKE, "--root", str(root))}
+    reports["fig7"] = cli("fig7", *SMOKE, "--root", str(root))
+    reports["fig5"] = cli("fig5", *SMOKE, "--root", str(root))
+    reports["fig6"] = cli("fig6", *SMOKE, "--root", str(root))
+    return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
+
+
+def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
+    root, reports = tree["root"], tree["reports"]
+    # table1 trained the two policies its rows need, then ran the seven rows.
+    t1 = reports["table1"]
+    assert not t1["failed"] and not t1["blocked"] and not t1["skipped"]
+    assert t1["ran"][:2] == [
+        "fig5/VPush/rob1-pert1/seed0",
+        "fig5/VPush/rob0-pert1/seed0",
+    ]
+    assert sorted(t1["ran"][2:]) == sorted(f"table1/VPush/{r}/seed0" for r in ROWS)
+    # fig7 is exactly the MTBO (w < 1, beta = 1) unit and its policy, both reused.
+    assert reports["fig7"]["ran"] == []
+    assert reports["fig7"]["skipped"] == [
+        "fig5/VPush/rob1-pert1/seed0",
+        "table1/VPush/mtbo_wlt1_b1/seed0",
+    ]
+    # fig5 reused two policies and trained the other two variants.
+    assert reports["fig5"]["ran"] == [
+        "fig5/VPush/rob1-pert0/seed0",
+        "fig5/VPush/rob0-pert0/seed0",
+    ]
+    assert len(reports["fig5"]["skipped"]) == 2
+    assert len(reports["fig6"]["ran"]) == 8 and len(reports["fig6"]["skipped"]) == 4
+
+    for variant in VARIANTS:
+        d = root / "fig5/VPush" / variant / "seed0"
+        with (d / "progress.csv").open() as fh:
+            reader = csv.DictReader(fh)
+            rows = list(reader)
+        assert tuple(reader.fieldnames or ()) == LOG_FIELDS
+        assert int(rows[-1]["frames"]) == 2048
+        assert (d / "policy.pt").is_file() and (d / "checkpoint.pt").is_file()
+        unit = json.loads((d / "unit.json").read_text())
+        assert unit["complete"] is True and unit["unit"]["seed"] == 0
+        assert unit["unit"]["ppo"]["w_rob"] == (0.0 if "rob0" in variant else None)
+        sigma = unit["unit"]["ppo"]["disturbance_sigma"]
+        assert sigma == (0.0 if "pert0" in variant else None)
+        assert {"versions", "git", "wall_time_s"} <= set(unit)
+        assert unit["versions"]["torch"].startswith("2.")
+        for s in ("0.00", "0.50"):
+            point = json.loads(
+                (root / f"fig6/VPush/{variant}/seed0/sigma{s}.json").read_text()
+            )
+            assert point["sigma"] == float(s) and point["n"] == 3
+            assert len(point["successes"]) == 3 and len(point["robustness"]) == 3
+            assert point["success_rate"] == sum(point["successes"]) / 3
+            assert point["unit"]["policy"] == f"fig5/VPush/{variant}/seed0/policy.pt"
+            assert {"versions", "git"} <= set(point)
+    for row in ROWS:
+        base = root / "table1/VPush" / row
+        result = OptimizationResult.load(base / "seed0.json")
+        unit = json.loads((base / "seed0.unit.json").read_text())
+        assert unit["complete"] is True and result.finished
+        assert len(result.iterations) == 6
+        assert result.method == row.split("_")[0]
+        assert result.beta == (0.0 if row.endswith("b0") else 1.0)
+        w = result.problem["w"]
+        assert (w == 1.0) == ("_w1_" in row) and w > 0
+        policy = "rob0-pert1" if "_w1_" in row else "rob1-pert1"
+        assert result.problem["policy_source"] == f"fig5/VPush/{policy}/seed0/policy.pt"
+        assert unit["unit"]["policy"] == result.problem["policy_source"]
+        assert (base / "seed0.png").is_file()
+        assert not (base / "seed0.partial").exists()
+    assert unit["git"] == "unknown" or len(unit["git"]) == 40
+
+
+def test_rerun_does_no_work(tree: dict) -> None:
+    root = tree["root"]
+    before = snapshot(root)
+    for kind in ("fig5", "fig6", "table1", "fig7"):
+        report = run_experiment(kind, "smoke", **SEL, root=root, progress=False)
+        assert report.ran == [] and report.ok
+        assert len(report.skipped) == len(report.units) > 0
+    assert snapshot(root) == before
+
+
+def test_deleting_a_unit_recomputes_only_that_unit(tree: dict) -> None:
+    root = tree["root"]
+    point = root / "fig6/VPush/rob0-pert1/seed0/sigma0.50.json"
+    old = json.loads(point.read_text())
+    point.unlink()
+    before = snapshot(root)
+    report = run_experiment("fig6", "smoke", **SEL, root=root, progress=False)
+    assert report.ran == ["fig6/VPush/rob0-pert1/seed0/sigma0.50"]
+    after = snapshot(root)
+    changed = {k for k in after if before.get(k) != after[k]}
+    assert changed == {str(point.relative_to(root))}
+    assert no_wall(json.loads(point.read_text())) == no_wall(old)
+
+
+def test_a_fig6_point_is_the_model_card_protocol(tree: dict) -> None:
+    root = tree["root"]
+    policy = UniversalPolicy.load(root / "fig5/VPush/rob1-pert1/seed0/policy.pt")
+    point = json.loads(
+        (root / "fig6/VPush/rob1-pert1/seed0/sigma0.50.json").read_text()
+    )
+    card = random_pair_success(policy, 3, seed=0, sigma=0.5)
+    assert card.rate == point["success_rate"]
+    assert card.robustness == pytest.approx(sum(point["robustness"]) / 3, abs=1e-12)
+
+
+def test_killed_run_resumes_to_the_same_results(tree: dict, tmp_path: Path) -> None:
+    root = tmp_path / "killed"
+    partial = root / "table1/VPush/mtbo_wlt1_b1/seed0.partial/mtbo-seed0.json"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "codesign.cli",
+            "experiment",
+            "fig7",
+            *SMOKE,
+            "--root",
+            str(root),
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own process group: kill the workers too
+    )
+    done_iterations = 0
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if partial.exists():
+                try:
+                    done_iterations = len(json.loads(partial.read_text())["iterations"])
+                except (json.JSONDecodeError, KeyError):
+                    done_iterations = 0
+                if done_iterations >= 1:
+                    break
+            time.sleep(0.05)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    assert 1 <= done_iterations < 6, "the run was not caught mid-way"
+    assert (root / "fig5/VPush/rob1-pert1/seed0/unit.json").exists()
+    assert not (root / "table1/VPush/mtbo_wlt1_b1/seed0.json").exists()
+
+    report = run_experiment("fig7", "smoke", **SEL, root=root, progress=False)
+    assert report.skipped == ["fig5/VPush/rob1-pert1/seed0"]
+    assert report.ran == ["table1/VPush/mtbo_wlt1_b1/seed0"]
+    ref = tree["root"]
+    key = "table1/VPush/mtbo_wlt1_b1/seed0.json"
+    resumed, uninterrupted = (OptimizationResult.load(r / key) for r in (root, ref))
+    assert resumed.comparable() == uninterrupted.comparable()
+    assert resumed.problem == uninterrupted.problem
+    same_training(
+        root / "fig5/VPush/rob1-pert1/seed0", ref / "fig5/VPush/rob1-pert1/seed0"
+    )
+
+
+@pytest.mark.ray
+@pytest.mark.skipif(
+    importlib.util.find_spec("ray") is None,
+    reason="Ray is not installed (pip install -c constraints.txt 'ray[default]')",
+)
+def test_ray_backend_matches_local(tree: dict, tmp_path: Path) -> None:
+    root, home = tmp_path / "ray", tmp_path / "home"
+    home.mkdir()
+    env = {**os.environ, "HOME": str(home), "RAY_AUTH_MODE": "disabled"}
+    report = cli(
+        "fig6",
+        *SMOKE,
+        "--variants",
+        "rob1-pert1",
+        "--root",
+        str(root),
+        "--backend",
+        "ray",
+        "--workers",
+        "2",
+        env=env,
+    )
+    assert report["backend"] == "ray" and not report["failed"]
+    assert len(report["ran"]) == 3  # one policy, two sigma points
+    ref = tree["root"]
+    same_training(
+        root / "fig5/VPush/rob1-pert1/seed0", ref / "fig5/VPush/rob1-pert1/seed0"
+    )
+    for s in ("0.00", "0.50"):
+        key = f"fig6/VPush/rob1-pert1/seed0/sigma{s}.json"
+        a, b = (json.loads((r / key).read_text()) for r in (root, ref))
+        assert no_wall(a) == no_wall(b)
+    assert not (home / ".ray").exists()  # no auth token written into HOME
+
+
+def test_dry_run_plans_the_paper_fig5(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    root = tmp_path / "results"
+    args = ["experiment", "fig5", "--preset", "paper", "--env", "VPush", "--dry-run"]
+    assert main([*args, "--root", str(root)]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    assert plan["n_units"] == 20 and plan["units_by_kind"] == {"fig5": 20}
+    keys = {u["key"] for u in plan["units"]}
+    assert keys == {f"fig5/VPush/{v}/seed{k}" for v in VARIANTS for k in range(5)}
+    for u in plan["units"]:
+        assert u["state"] == "missing" and u["deps"] == []
+        ppo = u["unit"]["ppo"]
+        assert ppo["total_frames"] == 2_500_000 and ppo["n_envs"] == 256
+        assert ppo["seed"] == u["unit"]["seed"]
+    assert not root.exists()  # a dry run writes nothing
+
+
+def test_results_of_another_config_are_refused(tree: dict, tmp_path: Path) -> None:
+    import shutil
+
+    from codesign.experiments import SweepUnit, TrainUnit, UnitConfigError
+    from codesign.policy import preset
+
+    key = "fig5/VPush/rob1-pert1/seed0"
+    shutil.copytree(tree["root"] / key, tmp_path / key)
+
+    def unit(**changes: Any) -> TrainUnit:
+        ppo = preset("codesign/VPush-v0", "smoke", seed=0, **changes)
+        return TrainUnit("codesign/VPush-v0", "rob1-pert1", 0, ppo)
+
+    assert unit().state(tmp_path) == "complete"
+    assert unit(total_frames=4096).state(tmp_path) == "partial"  # resumes, extends
+    with pytest.raises(UnitConfigError, match="trained for 2048 frames"):
+        unit(total_frames=1024).state(tmp_path)
+    with pytest.raises(UnitConfigError, match=r"differs in \['ppo.lr'\]"):
+        unit(lr=1e-3).state(tmp_path)
+    point = SweepUnit("codesign/VPush-v0", "rob1-pert1", 0, 0.5, 3, key, 4096)
+    with pytest.raises(UnitConfigError, match="policy_total_frames"):
+        point.state(tree["root"])  # made from the 2048-frame policy
+    (tmp_path / key / "checkpoint.pt").unlink()
+    with pytest.raises(UnitConfigError, match=r"no checkpoint\.pt to resume from"):
+        unit(total_frames=4096).run(tmp_path)

@@ -1,0 +1,120 @@
+"""Experiment configs and plans: presets, validation messages, units and their deps."""
+
+from __future__ import annotations
+
+import pytest
+
+from codesign.experiments import (
+    FIG6_SIGMAS,
+    DesignUnit,
+    SweepSettings,
+    SweepUnit,
+    TrainingSettings,
+    TrainUnit,
+    experiment_config,
+    plan_experiment,
+)
+from codesign.experiments.design import PAPER_SETTINGS
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "match"),
+    [
+        (("fig8",), {}, "unknown experiment kind 'fig8'"),
+        (("fig5", "huge"), {}, "unknown preset 'huge'"),
+        (("fig5", "smoke"), {"envs": ["Pong"]}, "unknown environment 'Pong'"),
+        (("fig5", "smoke"), {"seeds": []}, "seeds is empty"),
+        (("fig5", "smoke"), {"seeds": [0, 0]}, "repeat a seed"),
+        (("fig5", "smoke"), {"seeds": [-1]}, "seeds must be integers >= 0"),
+        (("fig5", "smoke"), {"envs": []}, "envs is empty"),
+        (("fig6", "smoke"), {"variants": ["rob2"]}, "unknown variants"),
+        (("table1", "smoke"), {"rows": ["sgd_w1_b1"]}, "unknown rows"),
+        (("fig7", "smoke"), {"rows": ["ga_w1_b1"]}, "fig7 reads the Table I rows"),
+        (("table1", "smoke"), {"rows": []}, "rows is empty"),
+        (("fig6", "smoke"), {"variants": []}, "variants is empty"),
+    ],
+)
+def test_bad_configs_say_what_to_do(args: tuple, kwargs: dict, match: str) -> None:
+    with pytest.raises(ValueError, match=match):
+        experiment_config(*args, **kwargs)
+
+
+def test_settings_validate() -> None:
+    with pytest.raises(ValueError, match="equal at 2 decimals"):
+        SweepSettings(sigmas={"codesign/VPush-v0": (0.101, 0.104)})
+    with pytest.raises(ValueError, match="rollouts_per_point"):
+        SweepSettings(rollouts_per_point=0)
+    with pytest.raises(ValueError, match="may not set 'seed'"):
+        TrainingSettings(overrides={"seed": 3})
+    with pytest.raises(ValueError, match="unknown PPO preset"):
+        TrainingSettings(ppo_preset="tiny")
+
+
+def test_presets_hold_the_paper_budgets() -> None:
+    paper = experiment_config("table1", "paper")
+    assert paper.seeds == (0, 1, 2, 3, 4) and len(paper.envs) == 4
+    frames = {
+        e: paper.training.ppo_config(e, "rob1-pert1", 0).total_frames
+        for e in paper.envs
+    }
+    assert frames == {
+        "codesign/Catch-v0": 5_000_000,
+        "codesign/VPush-v0": 2_500_000,
+        "codesign/PandaUPush-v0": 1_000_000,
+        "codesign/Scoop-v0": 1_250_000,
+    }
+    for e in paper.envs:
+        assert paper.design.budget(e, "mtbo") == PAPER_SETTINGS[e].iterations
+        assert paper.design.n_rollouts[e] == PAPER_SETTINGS[e].n_rollouts
+    assert FIG6_SIGMAS["codesign/VPush-v0"] == tuple(k / 10 for k in range(10))
+    assert FIG6_SIGMAS["codesign/Scoop-v0"][-1] == 2.4
+    assert len(FIG6_SIGMAS["codesign/Scoop-v0"]) == 9
+    assert FIG6_SIGMAS["codesign/PandaUPush-v0"][-1] == 3.6
+    assert paper.sweep.rollouts_per_point == 50
+    smoke = experiment_config("fig6", "smoke")
+    assert smoke.envs == ("codesign/VPush-v0",) and smoke.seeds == (0, 1)
+    assert smoke.sweep.sigmas["codesign/VPush-v0"] == (0.0, 0.5)
+    assert (
+        smoke.training.ppo_config("codesign/VPush-v0", "rob0-pert0", 1).total_frames
+        == 2048
+    )
+
+
+def test_plans_have_their_units_and_dependencies() -> None:
+    fig6 = plan_experiment("fig6", "smoke")
+    train = [u for u in fig6.units if isinstance(u, TrainUnit)]
+    points = [u for u in fig6.units if isinstance(u, SweepUnit)]
+    assert len(train) == 8 and len(points) == 16
+    assert fig6.units[: len(train)] == tuple(train)  # training first
+    rob0 = next(u for u in train if u.variant == "rob0-pert0" and u.seed == 1)
+    assert (rob0.ppo.w_rob, rob0.ppo.disturbance_sigma, rob0.ppo.seed) == (0.0, 0.0, 1)
+    assert points[0].deps == ("fig5/VPush/rob1-pert1/seed0",)
+    assert points[0].key == "fig6/VPush/rob1-pert1/seed0/sigma0.00"
+
+    table1 = plan_experiment("table1", "smoke")
+    runs = [u for u in table1.units if isinstance(u, DesignUnit)]
+    assert len(runs) == 14
+    assert {u.key for u in table1.units if isinstance(u, TrainUnit)} == {
+        f"fig5/VPush/{v}/seed{k}" for v in ("rob1-pert1", "rob0-pert1") for k in (0, 1)
+    }
+    for u in runs:
+        if "_w1_" in u.row:
+            assert u.w == 1.0 and u.deps == (f"fig5/VPush/rob0-pert1/seed{u.seed}",)
+        else:
+            assert u.w == PAPER_SETTINGS[u.env_id].w < 1
+            assert u.deps == (f"fig5/VPush/rob1-pert1/seed{u.seed}",)
+    assert {u.budget for u in runs} == {6} and {u.n_rollouts for u in runs} == {2}
+
+    fig7 = plan_experiment("fig7", "smoke", seeds=[3])
+    assert [u.key for u in fig7.units] == [
+        "fig5/VPush/rob1-pert1/seed3",
+        "table1/VPush/mtbo_wlt1_b1/seed3",
+    ]
+    # The same unit is the same config whichever kind plans it.
+    t = next(u for u in table1.units if u.key == "table1/VPush/mtbo_wlt1_b1/seed0")
+    f = next(u for u in plan_experiment("fig7", "smoke").units if u.key == t.key)
+    assert t.describe() == f.describe()
+
+    paper = plan_experiment("fig6", "paper")
+    assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
+    assert sum(isinstance(u, SweepUnit) for u in paper.units) == 20 * (10 + 10 + 10 + 9)

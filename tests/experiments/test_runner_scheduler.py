@@ -1,0 +1,159 @@
+"""The runner's scheduling: dependencies, failures that do not stop the others, and a
+worker process that dies (the local process-pool backend)."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+import torch
+
+from codesign.experiments import (
+    ExperimentError,
+    ExperimentPlan,
+    ExperimentReport,
+    UnitResult,
+    experiment_config,
+)
+from codesign.experiments.backends import LocalBackend, execute_unit
+from codesign.experiments.runner import _Scheduler
+from codesign.experiments.units import Unit
+
+
+@dataclass(frozen=True)
+class FakeUnit(Unit):
+    """Writes ``<key>.json``; ``mode`` "fail" raises, "crash" kills its process."""
+
+    name: str
+    needs: tuple[str, ...] = ()
+    mode: str = "ok"
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        return self.name
+
+    @property
+    def deps(self) -> tuple[str, ...]:  # type: ignore[override]
+        return self.needs
+
+    def describe(self) -> dict[str, Any]:
+        return {"name": self.name}
+
+    def state(self, root: Path) -> str:  # type: ignore[override]
+        return "complete" if (root / f"{self.name}.json").exists() else "missing"
+
+    def run(self, root: Path) -> bool:
+        if self.state(root) == "complete":
+            return False
+        if self.mode == "fail":
+            raise RuntimeError(f"{self.name} is broken")
+        if self.mode == "crash":
+            os._exit(3)
+        (root / f"{self.name}.json").write_text(json.dumps({"pid": os.getpid()}))
+        return True
+
+
+class InlineBackend:
+    """Runs units in this process, in submission order (for scheduling tests)."""
+
+    slots = 2
+
+    def __init__(self) -> None:
+        self.submitted: list[str] = []
+
+    def submit(self, unit: Unit, root: Path) -> str:
+        self.submitted.append(unit.key)
+        return unit.key
+
+    def wait(self, handles: list[Any]) -> list[Any]:
+        return handles[:1]
+
+    def outcome(self, handle: Any, unit: Unit) -> dict[str, Any]:
+        threads = torch.get_num_threads()
+        try:
+            return execute_unit(unit, str(self.root))
+        finally:
+            torch.set_num_threads(threads)  # execute_unit is meant for workers
+
+    def close(self) -> None:
+        pass
+
+
+class _Bar:
+    def update(self, n: int) -> None:
+        pass
+
+    def set_postfix_str(self, s: str, refresh: bool = True) -> None:
+        pass
+
+
+def schedule(units: list[FakeUnit], root: Path, backend: Any) -> dict[str, Any]:
+    plan = ExperimentPlan(config=experiment_config("fig5", "smoke"), units=tuple(units))
+    backend.root = root
+    sched = _Scheduler(plan, root, backend, _Bar())
+    try:
+        sched.run()
+    finally:
+        backend.close()
+    return {k: r for k, r in sched.results.items()}
+
+
+def test_a_failure_blocks_its_dependants_only(tmp_path: Path) -> None:
+    units = [
+        FakeUnit("a"),
+        FakeUnit("b", mode="fail"),
+        FakeUnit("c", needs=("b",)),
+        FakeUnit("d", needs=("c",)),
+        FakeUnit("e", needs=("a",)),
+    ]
+    (tmp_path / "a.json").write_text("{}")  # already complete
+    backend = InlineBackend()
+    results = schedule(units, tmp_path, backend)
+    status = {k: r.status for k, r in results.items()}
+    assert status == {
+        "a": "skipped",
+        "b": "failed",
+        "c": "blocked",
+        "d": "blocked",
+        "e": "ran",
+    }
+    assert "b is broken" in (results["b"].error or "")
+    assert sorted(backend.submitted) == ["b", "e"]  # a was skipped without a worker
+
+
+def test_experiment_error_summarises_the_report(tmp_path: Path) -> None:
+    report = ExperimentReport("fig5", "smoke", str(tmp_path), "local", 1)
+
+    report.units = [UnitResult("x", "ran", 1.0), UnitResult("y", "failed", 0.1, "boom")]
+    err = ExperimentError(report)
+    assert "1 ran" in str(err) and "failed y: boom" in str(err)
+    assert err.report.to_dict()["failed"] == {"y": "boom"}
+
+
+def test_a_dying_worker_fails_only_its_unit(tmp_path: Path) -> None:
+    # One pool process: "ok1" runs, "boom" kills it, is retried alone in a new pool
+    # and kills that too; "ok2", queued behind it, still runs.
+    units = [FakeUnit("ok1"), FakeUnit("boom", mode="crash"), FakeUnit("ok2")]
+    results = schedule(units, tmp_path, LocalBackend(max_workers=1))
+    assert results["ok1"].status == "ran" and results["ok2"].status == "ran"
+    assert results["boom"].status == "failed"
+    assert "worker died 2 times" in (results["boom"].error or "")
+    pids = {
+        json.loads((tmp_path / f"{k}.json").read_text())["pid"] for k in ("ok1", "ok2")
+    }
+    assert os.getpid() not in pids  # the units ran in child processes
+
+
+def test_backend_choices_are_validated() -> None:
+    from codesign.experiments.backends import make_backend
+
+    with pytest.raises(ValueError, match="unknown backend 'dask'"):
+        make_backend("dask")
+    with pytest.raises(ValueError, match="max_workers"):
+        make_backend("local", 0)
+    with pytest.raises(ValueError, match="ray_address needs backend='ray'"):
+        make_backend("local", 1, ray_address="auto")
