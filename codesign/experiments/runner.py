@@ -449,7 +449,7 @@ def run_experiment(
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
         envs, seeds, variants, rows: Narrow the preset's selections.
-        root: The results tree (``notes/results-schema.md``).
+        root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
         max_workers: Units in flight at once (local processes, or local Ray CPUs).
         ray_address: An existing Ray cluster; ``None`` starts a local Ray.

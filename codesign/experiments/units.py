@@ -3,7 +3,7 @@
 A unit is the smallest independent piece of an experiment: one training run
 (:class:`TrainUnit`, Fig. 5), one σ_ε point of one policy (:class:`SweepUnit`, Fig. 6)
 or one optimiser run (:class:`DesignUnit`, Table I and Fig. 7). Its ``key`` is its
-path in the results tree (``notes/results-schema.md``), its ``deps`` are the keys of
+path in the results tree (``docs/results-schema.md``), its ``deps`` are the keys of
 the units whose output it reads, and
 
 * :meth:`Unit.state` says ``"complete"``, ``"partial"`` or ``"missing"`` from the
