@@ -15,61 +15,132 @@ paper's numbers they are compared with.
 
 from __future__ import annotations
 
-from codesign.experiments import analysis, figures, paper
-from codesign.experiments.analysis import (
-    claim_a,
-    claim_b,
-    claim_c,
-    coverage,
-    coverage_summary,
-    fig5_curves,
-    fig6_curves,
-    fig7_snapshots,
-    n_roll_summary,
-    table1,
-)
-from codesign.experiments.config import (
-    FIG5_FRAMES,
-    FIG6_SIGMAS,
-    FIG7_ROWS,
-    TABLE1_ROWS,
-    VARIANTS,
-    DesignSettings,
-    ExperimentConfig,
-    SweepSettings,
-    TrainingSettings,
-    experiment_config,
-)
-from codesign.experiments.design import (
-    PAPER_SETTINGS,
-    PaperSettings,
-    PolicyDesignProblem,
-    optimize_design,
-)
-from codesign.experiments.figures import (
-    draw_design,
-    plot_fig5,
-    plot_fig6,
-    plot_fig7,
-    plot_table1,
-    table1_markdown,
-)
-from codesign.experiments.paper import PAPER_N_ROLL, PAPER_TABLE1
-from codesign.experiments.runner import (
-    ExperimentError,
-    ExperimentPlan,
-    ExperimentReport,
-    UnitResult,
-    plan_experiment,
-    run_experiment,
-)
-from codesign.experiments.units import (
-    DesignUnit,
-    SweepUnit,
-    TrainUnit,
-    Unit,
-    UnitConfigError,
-)
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from codesign.experiments import analysis, figures, paper
+    from codesign.experiments.analysis import (
+        claim_a,
+        claim_b,
+        claim_c,
+        coverage,
+        coverage_summary,
+        fig5_curves,
+        fig6_curves,
+        fig7_snapshots,
+        n_roll_summary,
+        table1,
+    )
+    from codesign.experiments.config import (
+        FIG5_FRAMES,
+        FIG6_SIGMAS,
+        FIG7_ROWS,
+        TABLE1_ROWS,
+        VARIANTS,
+        DesignSettings,
+        ExperimentConfig,
+        SweepSettings,
+        TrainingSettings,
+        experiment_config,
+    )
+    from codesign.experiments.design import (
+        PAPER_SETTINGS,
+        PaperSettings,
+        PolicyDesignProblem,
+        optimize_design,
+    )
+    from codesign.experiments.figures import (
+        draw_design,
+        plot_fig5,
+        plot_fig6,
+        plot_fig7,
+        plot_table1,
+        table1_markdown,
+    )
+    from codesign.experiments.paper import PAPER_N_ROLL, PAPER_TABLE1
+    from codesign.experiments.runner import (
+        ExperimentError,
+        ExperimentPlan,
+        ExperimentReport,
+        UnitResult,
+        plan_experiment,
+        run_experiment,
+    )
+    from codesign.experiments.units import (
+        DesignUnit,
+        SweepUnit,
+        TrainUnit,
+        Unit,
+        UnitConfigError,
+    )
+
+# Public name -> submodule. Imported on first use: the submodules pull in torch,
+# TorchRL, BoTorch and pandas (6-10 s on a busy 2-core box), which every spawned
+# experiment worker and CLI call would otherwise pay for names it never uses.
+_LAZY: dict[str, str] = {
+    "DesignSettings": "codesign.experiments.config",
+    "DesignUnit": "codesign.experiments.units",
+    "ExperimentConfig": "codesign.experiments.config",
+    "ExperimentError": "codesign.experiments.runner",
+    "ExperimentPlan": "codesign.experiments.runner",
+    "ExperimentReport": "codesign.experiments.runner",
+    "FIG5_FRAMES": "codesign.experiments.config",
+    "FIG6_SIGMAS": "codesign.experiments.config",
+    "FIG7_ROWS": "codesign.experiments.config",
+    "PAPER_N_ROLL": "codesign.experiments.paper",
+    "PAPER_SETTINGS": "codesign.experiments.design",
+    "PAPER_TABLE1": "codesign.experiments.paper",
+    "PaperSettings": "codesign.experiments.design",
+    "PolicyDesignProblem": "codesign.experiments.design",
+    "SweepSettings": "codesign.experiments.config",
+    "SweepUnit": "codesign.experiments.units",
+    "TABLE1_ROWS": "codesign.experiments.config",
+    "TrainUnit": "codesign.experiments.units",
+    "TrainingSettings": "codesign.experiments.config",
+    "Unit": "codesign.experiments.units",
+    "UnitConfigError": "codesign.experiments.units",
+    "UnitResult": "codesign.experiments.runner",
+    "VARIANTS": "codesign.experiments.config",
+    "analysis": "codesign.experiments.analysis",
+    "claim_a": "codesign.experiments.analysis",
+    "claim_b": "codesign.experiments.analysis",
+    "claim_c": "codesign.experiments.analysis",
+    "coverage": "codesign.experiments.analysis",
+    "coverage_summary": "codesign.experiments.analysis",
+    "draw_design": "codesign.experiments.figures",
+    "experiment_config": "codesign.experiments.config",
+    "fig5_curves": "codesign.experiments.analysis",
+    "fig6_curves": "codesign.experiments.analysis",
+    "fig7_snapshots": "codesign.experiments.analysis",
+    "figures": "codesign.experiments.figures",
+    "n_roll_summary": "codesign.experiments.analysis",
+    "optimize_design": "codesign.experiments.design",
+    "paper": "codesign.experiments.paper",
+    "plan_experiment": "codesign.experiments.runner",
+    "plot_fig5": "codesign.experiments.figures",
+    "plot_fig6": "codesign.experiments.figures",
+    "plot_fig7": "codesign.experiments.figures",
+    "plot_table1": "codesign.experiments.figures",
+    "run_experiment": "codesign.experiments.runner",
+    "table1": "codesign.experiments.analysis",
+    "table1_markdown": "codesign.experiments.figures",
+}
+
+
+def __getattr__(name: str) -> Any:
+    target = _LAZY.get(name)
+    if target is None:
+        raise AttributeError(f"module 'codesign.experiments' has no attribute {name!r}")
+    module = importlib.import_module(target)
+    value = module if target.endswith("." + name) else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __all__ = [
     "FIG5_FRAMES",

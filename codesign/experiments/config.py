@@ -273,6 +273,9 @@ class DesignSettings:
         test_rollouts: Rollouts behind the test success of each d_i*, per env id.
         method_iterations: Per-method exceptions to ``iterations``:
             ``{method: {env_id: n}}`` (e.g. fewer GA generations); empty by default.
+        method_n_rollouts: Per-method exceptions to ``n_rollouts``:
+            ``{method: {env_id: n}}`` (the reference evaluated BO and GA designs with
+            fewer rollouts per task than MTBO pairs).
         method_configs: Per-method config fields, ``{method: {field: value}}``, for
             ``MTBOConfig`` / ``BOConfig`` / ``GAConfig``; a method not listed uses
             :func:`~codesign.experiments.design.optimize_design`'s default (for MTBO
@@ -283,6 +286,7 @@ class DesignSettings:
     n_rollouts: dict[str, int] = field(default_factory=dict)
     test_rollouts: dict[str, int] = field(default_factory=dict)
     method_iterations: dict[str, dict[str, int]] = field(default_factory=dict)
+    method_n_rollouts: dict[str, dict[str, int]] = field(default_factory=dict)
     method_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -292,7 +296,7 @@ class DesignSettings:
             for env_id, value in mapping.items():
                 _check_positive_int(f"{name}[{env_id!r}]", value)
         methods = {r.method for r in TABLE1_ROWS.values()}
-        for name in ("method_iterations", "method_configs"):
+        for name in ("method_iterations", "method_n_rollouts", "method_configs"):
             mapping = {k: dict(v) for k, v in getattr(self, name).items()}
             object.__setattr__(self, name, mapping)
             unknown = set(mapping) - methods
@@ -301,9 +305,10 @@ class DesignSettings:
                     f"{name} names unknown methods {sorted(unknown)}; use "
                     f"{sorted(methods)}"
                 )
-        for method, per_env in self.method_iterations.items():
-            for env_id, value in per_env.items():
-                _check_positive_int(f"method_iterations[{method!r}][{env_id!r}]", value)
+        for name in ("method_iterations", "method_n_rollouts"):
+            for method, per_env in getattr(self, name).items():
+                for env_id, value in per_env.items():
+                    _check_positive_int(f"{name}[{method!r}][{env_id!r}]", value)
 
     def budget(self, env_id: str, method: str) -> int:
         """Iterations of a ``method`` run on ``env_id``."""
@@ -311,15 +316,54 @@ class DesignSettings:
             env_id, self.iterations[env_id]
         )
 
+    def rollouts(self, env_id: str, method: str) -> int:
+        """Rollouts per evaluated pair of a ``method`` run on ``env_id``."""
+        return self.method_n_rollouts.get(method, {}).get(
+            env_id, self.n_rollouts[env_id]
+        )
+
     @classmethod
     def paper(cls, env_ids: tuple[str, ...]) -> DesignSettings:
-        """The reference's settings (``design.PAPER_SETTINGS``)."""
+        """The reference's settings (``design.PAPER_SETTINGS`` for MTBO; BO and GA
+        from reference-notes §9–§10: BO 8 rollouts per task for Catch (VPush's were
+        not found: the same), 4 for Panda and Scoop, 30 iterations for both; GA 4
+        rollouts per task, 25 generations for Panda, 20 for Scoop (Catch and VPush
+        not found: 50, MTBO's). Test rollouts are 25 for every method, so the test
+        success of d_i* is measured alike."""
         from codesign.experiments.design import PAPER_SETTINGS
+
+        def only(d: dict[str, int]) -> dict[str, int]:
+            return {k: v for k, v in d.items() if k in env_ids}
 
         return cls(
             iterations={e: PAPER_SETTINGS[e].iterations for e in env_ids},
             n_rollouts={e: PAPER_SETTINGS[e].n_rollouts for e in env_ids},
             test_rollouts={e: PAPER_SETTINGS[e].test_rollouts for e in env_ids},
+            method_iterations={
+                "bo": only({"codesign/PandaUPush-v0": 30, "codesign/Scoop-v0": 30}),
+                "ga": only({"codesign/PandaUPush-v0": 25, "codesign/Scoop-v0": 20}),
+            },
+            method_n_rollouts={
+                "bo": only(
+                    {
+                        "codesign/Catch-v0": 8,
+                        "codesign/VPush-v0": 8,
+                        "codesign/PandaUPush-v0": 4,
+                        "codesign/Scoop-v0": 4,
+                    }
+                ),
+                "ga": only(
+                    dict.fromkeys(
+                        (
+                            "codesign/Catch-v0",
+                            "codesign/VPush-v0",
+                            "codesign/PandaUPush-v0",
+                            "codesign/Scoop-v0",
+                        ),
+                        4,
+                    )
+                ),
+            },
         )
 
 
@@ -427,6 +471,9 @@ class ExperimentConfig:
                 "test_rollouts": mine(self.design.test_rollouts),
                 "method_iterations": {
                     m: mine(v) for m, v in self.design.method_iterations.items()
+                },
+                "method_n_rollouts": {
+                    m: mine(v) for m, v in self.design.method_n_rollouts.items()
                 },
                 "method_configs": dict(self.design.method_configs),
             },

@@ -290,7 +290,7 @@ def plan_experiment(
                             seed=seed,
                             w=PAPER_SETTINGS[env_id].w if row.w_lt1 else 1.0,
                             budget=d.budget(env_id, row.method),
-                            n_rollouts=d.n_rollouts[env_id],
+                            n_rollouts=d.rollouts(env_id, row.method),
                             test_rollouts=d.test_rollouts[env_id],
                             train_key=tkey,
                             train_frames=train[tkey].ppo.total_frames,
