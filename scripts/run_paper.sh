@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# The paper-scale evaluation (issue 6), env by env, cheapest first. Every command skips
+# complete units and resumes partial ones, so this script can be killed and rerun at
+# any time; results land in results/ (small files committed, checkpoints ignored).
+set -u
+cd "$(dirname "$0")/.."
+. .venv/bin/activate
+mkdir -p results/logs
+for env in VPush Catch PandaUPush Scoop; do
+  for kind in fig5 fig6 table1; do
+    echo "$(date '+%F %T') start $kind $env"
+    codesign experiment "$kind" --preset paper --env "$env" --quiet \
+      >> "results/logs/$kind-$env.json" 2>> "results/logs/$kind-$env.log"
+    echo "$(date '+%F %T') end $kind $env rc=$?"
+  done
+done
