@@ -4,7 +4,7 @@ Runs ``benchmarks/env_steps_<env>.py`` for each env (each measures the env direc
 through ``gymnasium.make``, and the same scene stepped raw in the same run, and prints
 the ratio) and writes all results to one JSON file.
 
-    python benchmarks/env_steps.py [--out benchmarks/results/env_steps.json] [--env vpush]
+    python benchmarks/env_steps.py [--out benchmarks/results/env_steps.json] [--env ...]
 """
 
 from __future__ import annotations

@@ -17,7 +17,11 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     return subprocess.run(
         [sys.executable, "-m", "codesign.cli", *args],
-        capture_output=True, text=True, cwd=cwd, env=env, timeout=600,
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        env=env,
+        timeout=600,
     )
 
 
@@ -25,7 +29,7 @@ def test_resolve_env_id() -> None:
     assert resolve_env_id("VPush") == "codesign/VPush-v0"
     assert resolve_env_id("catch") == "codesign/Catch-v0"
     assert resolve_env_id("codesign/Scoop-v0") == "codesign/Scoop-v0"
-    with pytest.raises(SystemExit, match="unknown environment 'Pong'.*VPush"):
+    with pytest.raises(SystemExit, match=r"unknown environment 'Pong'.*VPush"):
         resolve_env_id("Pong")
 
 
@@ -34,26 +38,54 @@ def test_train_help_is_generated_from_the_config() -> None:
     assert text.env == "VPush"
     out = run("train", "--help")
     assert out.returncode == 0
-    for flag in ("--steps", "--sigma", "--w-rob", "--seed", "--resume", "--minibatch-size",
-                 "--n-workers"):
+    for flag in (
+        "--steps",
+        "--sigma",
+        "--w-rob",
+        "--seed",
+        "--resume",
+        "--minibatch-size",
+        "--n-workers",
+    ):
         assert flag in out.stdout
     assert "Frames per gradient step" in out.stdout
 
 
 def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    res = run("train", "VPush", "--preset", "smoke", "--out", str(out), "--quiet",
-              "--seed", "3", "--torch-threads", "1")
+    res = run(
+        "train",
+        "VPush",
+        "--preset",
+        "smoke",
+        "--out",
+        str(out),
+        "--quiet",
+        "--seed",
+        "3",
+        "--torch-threads",
+        "1",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
-    summary = json.loads(res.stdout[res.stdout.index("{"):])
+    summary = json.loads(res.stdout[res.stdout.index("{") :])
     assert summary["frames"] >= 2048
     assert (out / "policy.pt").exists() and (out / "progress.csv").exists()
     again = run("train", "VPush", "--preset", "smoke", "--out", str(out), "--quiet")
     assert again.returncode != 0 and "resume" in again.stderr
-    ev = run("evaluate", str(out / "policy.pt"), "--design", "1.0", "--task", "square",
-             "--n", "3", "--w", "0.5")
+    ev = run(
+        "evaluate",
+        str(out / "policy.pt"),
+        "--design",
+        "1.0",
+        "--task",
+        "square",
+        "--n",
+        "3",
+        "--w",
+        "0.5",
+    )
     assert ev.returncode == 0, ev.stderr[-2000:]
-    score = json.loads(ev.stdout[ev.stdout.index("{"):])
+    score = json.loads(ev.stdout[ev.stdout.index("{") :])
     assert score["n_rollouts"] == 3 and 0.0 <= score["score"] <= 1.0
     assert score["env_id"] == "codesign/VPush-v0"
     bad = run("evaluate", str(out / "policy.pt"), "--design", "9.0", "--task", "0")
@@ -61,8 +93,16 @@ def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
 
 
 def test_bad_config_is_reported(tmp_path: Path) -> None:
-    res = run("train", "VPush", "--preset", "smoke", "--minibatch-size", "100000",
-              "--out", str(tmp_path / "x"))
+    res = run(
+        "train",
+        "VPush",
+        "--preset",
+        "smoke",
+        "--minibatch-size",
+        "100000",
+        "--out",
+        str(tmp_path / "x"),
+    )
     assert res.returncode != 0 and "minibatch_size" in res.stderr
 
 

@@ -13,14 +13,12 @@ from __future__ import annotations
 
 import json
 import os
-import platform
-import tempfile
 from dataclasses import asdict, dataclass, field
-from importlib import metadata
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from codesign._io import atomic_write_json, package_versions
 
 __all__ = [
     "FORMAT_VERSION",
@@ -30,27 +28,6 @@ __all__ = [
 ]
 
 FORMAT_VERSION = 1
-
-_PACKAGES = (
-    "codesign",
-    "botorch",
-    "gpytorch",
-    "torch",
-    "numpy",
-    "scipy",
-    "ax-platform",
-)
-
-
-def package_versions() -> dict[str, str]:
-    """Installed versions of the packages a result depends on (``"absent"`` if not)."""
-    out = {"python": platform.python_version()}
-    for name in _PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "absent"
-    return out
 
 
 def _plain(x: Any) -> Any:
@@ -226,21 +203,7 @@ class OptimizationResult:
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write JSON atomically: a temporary file in the same folder, then replace."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(
-            prefix=f".{path.name}.", suffix=".tmp", dir=path.parent
-        )
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(self.to_dict(), fh, indent=1, allow_nan=False)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        atomic_write_json(path, self.to_dict(), indent=1, allow_nan=False)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> OptimizationResult:

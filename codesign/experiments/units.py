@@ -20,18 +20,16 @@ records its config, seed, package versions and the git revision beside its resul
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 import os
 import shutil
-import subprocess
-import tempfile
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
+from codesign._io import atomic_write_json, git_revision, package_versions
 from codesign.experiments.config import TABLE1_ROWS, short_name
 
 __all__ = [
@@ -56,44 +54,13 @@ class UnitConfigError(ValueError):
     """A unit's files in the results tree were made with a different config."""
 
 
-@functools.cache
-def git_revision() -> str:
-    """``git rev-parse HEAD`` of the codesign source tree, or ``"unknown"``."""
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=True,
-        )
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() or "unknown"
-
-
 def _versions() -> dict[str, str]:
-    from codesign.policy.checkpoint import package_versions
-
     return package_versions()
 
 
 def write_json(path: Path, data: Any) -> None:
     """Write JSON atomically (temporary file in the same folder, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=1)
-            fh.write("\n")
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_json(path, data)
 
 
 def _read_json(path: Path) -> dict[str, Any] | None:
@@ -284,31 +251,15 @@ def pair_rollouts(
 ) -> tuple[list[bool], list[float]]:
     """Per-rollout success and robustness over ``n`` random design-task pairs.
 
-    The protocol and seeds of :func:`codesign.policy.model_card.random_pair_success`
-    (the reference's Fig. 6 protocol: design and task re-sampled per episode, one
+    :func:`codesign.policy.model_card.random_pair_rollouts` (the reference's Fig. 6
+    protocol: design and task re-sampled per episode, one
     rollout each, deterministic actions): pair ``j`` and its rollout seed depend only
     on ``(seed, j)``, so the first ``m`` rollouts of a larger point equal a smaller
     one, and every variant and σ_ε meets the same pairs (common random numbers).
     """
-    import numpy as np
+    from codesign.policy.model_card import random_pair_rollouts
 
-    from codesign.policy import PolicyEvaluator
-    from codesign.policy.evaluator import TEST_STREAM
-    from codesign.policy.model_card import CARD_STREAM
-
-    ev = PolicyEvaluator(policy, n_rollouts=1, sigma=sigma, seed=seed)
-    jobs = []
-    for j in range(n):
-        rng = np.random.default_rng(np.random.SeedSequence([seed, CARD_STREAM, j]))
-        design = ev.design_space.sample(rng)
-        task = ev.task_space.sample(rng)
-        # The evaluator's rollout seed for stream TEST + CARD, task key 0, index j.
-        ss = np.random.SeedSequence([seed, TEST_STREAM + CARD_STREAM, 0, j])
-        jobs.append((design, task, int(ss.generate_state(1)[0])))
-    try:
-        results = ev.run(jobs)
-    finally:
-        ev.close()
+    results, _ = random_pair_rollouts(policy, n, seed=seed, sigma=sigma)
     return [bool(r.success) for r in results], [float(r.robustness) for r in results]
 
 

@@ -13,13 +13,12 @@ Shipped policies carry no resume state.
 from __future__ import annotations
 
 import os
-import platform
-import tempfile
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import torch
+
+from codesign._io import atomic_write, package_versions
 
 __all__ = [
     "FORMAT",
@@ -47,34 +46,9 @@ _REQUIRED = (
     "frames",
 )
 
-_PACKAGES = (
-    "codesign",
-    "torch",
-    "torchrl",
-    "tensordict",
-    "numpy",
-    "gymnasium",
-    "pymunk",
-    "pybullet",
-    "botorch",
-    "gpytorch",
-    "ax-platform",
-)
-
 
 class CheckpointError(ValueError):
     """A checkpoint that cannot be used: unreadable, truncated, or for another env."""
-
-
-def package_versions() -> dict[str, str]:
-    """Versions of Python and the stack's packages (``"missing"`` if not installed)."""
-    out = {"python": platform.python_version()}
-    for name in _PACKAGES:
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = "missing"
-    return out
 
 
 def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Path:
@@ -82,23 +56,8 @@ def save_checkpoint(path: str | os.PathLike[str], payload: dict[str, Any]) -> Pa
 
     A crash mid-write leaves the previous checkpoint intact.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": FORMAT, "format_version": FORMAT_VERSION, **payload}
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; a checkpoint is data
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda fh: torch.save(payload, fh))
 
 
 def load_checkpoint(

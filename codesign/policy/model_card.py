@@ -20,10 +20,15 @@ from typing import Any
 import numpy as np
 
 from codesign.policy.checkpoint import load_checkpoint, save_checkpoint
-from codesign.policy.evaluator import TEST_STREAM, PolicyEvaluator
+from codesign.policy.evaluator import TEST_STREAM, PolicyEvaluator, Rollout
 from codesign.policy.universal import UniversalPolicy
 
-__all__ = ["RandomPairSuccess", "random_pair_success", "ship_policy"]
+__all__ = [
+    "RandomPairSuccess",
+    "random_pair_rollouts",
+    "random_pair_success",
+    "ship_policy",
+]
 
 CARD_STREAM = 7  # seed stream of the model-card rollouts, apart from eval and test
 
@@ -49,13 +54,17 @@ class RandomPairSuccess:
     robustness: float
 
 
-def random_pair_success(
+def random_pair_rollouts(
     policy: UniversalPolicy, n: int, *, seed: int = 0, sigma: float | None = None
-) -> RandomPairSuccess:
-    """Success rate of ``policy`` over ``n`` random design-task pairs.
+) -> tuple[list[Rollout], float]:
+    """One rollout on each of ``n`` random design-task pairs (deterministic actions).
 
     Pair ``j`` and its rollout seed depend only on ``(seed, j)``, so the first ``m``
-    rollouts of a larger measurement are exactly a smaller one.
+    rollouts of a larger measurement are exactly a smaller one, and two policies (or two
+    σ_ε) measured with the same seed meet the same pairs.
+
+    Returns:
+        The rollouts, in pair order, and the σ_ε they ran under.
     """
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
@@ -67,9 +76,17 @@ def random_pair_success(
         h = ev.task_space.sample(rng)
         jobs.append((d, h, ev._seed(TEST_STREAM + CARD_STREAM, 0, j)))
     try:
-        results = ev.run(jobs)
+        return ev.run(jobs), ev.sigma
     finally:
         ev.close()
+
+
+def random_pair_success(
+    policy: UniversalPolicy, n: int, *, seed: int = 0, sigma: float | None = None
+) -> RandomPairSuccess:
+    """Success rate of ``policy`` over ``n`` random design-task pairs
+    (:func:`random_pair_rollouts`), with its binomial standard error."""
+    results, used_sigma = random_pair_rollouts(policy, n, seed=seed, sigma=sigma)
     suc = np.array([r.success for r in results], dtype=float)
     rate = float(suc.mean())
     return RandomPairSuccess(
@@ -77,7 +94,7 @@ def random_pair_success(
         se=math.sqrt(max(rate * (1 - rate), 1e-12) / n),
         n=n,
         seed=seed,
-        sigma=ev.sigma,
+        sigma=used_sigma,
         robustness=float(np.mean([r.robustness for r in results])),
     )
 

@@ -20,8 +20,9 @@ SMALL = {"n_rollouts": 2, "test_rollouts": 2, "n_envs": 4}
 
 
 def test_policy_problem_charges_and_caches() -> None:
-    ev = PolicyEvaluator(UniversalPolicy.pretrained("codesign/VPush-v0"), n_rollouts=3,
-                         w=0.5)
+    ev = PolicyEvaluator(
+        UniversalPolicy.pretrained("codesign/VPush-v0"), n_rollouts=3, w=0.5
+    )
     problem = PolicyDesignProblem(ev, test_rollouts=4)
     res = problem.evaluate(np.array([[1.0], [2.0]]), ["circle", 1])
     assert res.rollouts == 6 and problem.rollouts_used == 6 and ev.rollouts == 6
@@ -35,15 +36,17 @@ def test_policy_problem_charges_and_caches() -> None:
 
 
 def test_optimize_design_runs_saves_and_resumes(tmp_path: Path) -> None:
-    a = codesign.optimize_design("VPush", "mtbo", budget=3, seed=1, out_dir=tmp_path,
-                                 **SMALL)
+    a = codesign.optimize_design(
+        "VPush", "mtbo", budget=3, seed=1, out_dir=tmp_path, **SMALL
+    )
     assert len(a.iterations) == 3
     assert a.iterations[-1].rollouts_total == 3 * SMALL["n_rollouts"]
     saved = OptimizationResult.load(tmp_path / "mtbo-seed1.json")
     assert saved.comparable() == a.comparable()
     assert (tmp_path / "mtbo-seed1.png").stat().st_size > 1000
-    b = codesign.optimize_design("VPush", "mtbo", budget=5, seed=1, out_dir=tmp_path,
-                                 resume=True, **SMALL)
+    b = codesign.optimize_design(
+        "VPush", "mtbo", budget=5, seed=1, out_dir=tmp_path, resume=True, **SMALL
+    )
     c = codesign.optimize_design("VPush", "mtbo", budget=5, seed=1, **SMALL)
     assert b.comparable() == c.comparable()
     lo, hi = 3.1415926 / 12, 11 * 3.1415926 / 12
@@ -54,7 +57,10 @@ def test_ga_and_bo_charge_every_task() -> None:
     for method in ("ga", "bo"):
         res = codesign.optimize_design("VPush", method, budget=2, seed=0, **SMALL)
         per_iter = [r.rollouts for r in res.iterations]
-        assert all(r % (2 * SMALL["n_rollouts"]) == 0 for r in per_iter), (method, per_iter)
+        assert all(r % (2 * SMALL["n_rollouts"]) == 0 for r in per_iter), (
+            method,
+            per_iter,
+        )
 
 
 @pytest.mark.parametrize(
@@ -75,7 +81,9 @@ def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:
         from codesign.policy import preset, train
 
         run = tmp_path / "catch"
-        train(preset("codesign/Catch-v0", "smoke", torch_threads=1), run, progress=False)
+        train(
+            preset("codesign/Catch-v0", "smoke", torch_threads=1), run, progress=False
+        )
         args["policy"] = run / "policy.pt"
     env, method = args.pop("env"), args.pop("method")
     with pytest.raises(ValueError, match=match):
@@ -84,13 +92,29 @@ def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:
 
 def test_cli_optimize(tmp_path: Path) -> None:
     res = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "optimize", "VPush", "--budget", "2",
-         "--n-rollouts", "2", "--test-rollouts", "2", "--out", str(tmp_path), "--quiet"],
-        capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "codesign.cli",
+            "optimize",
+            "VPush",
+            "--budget",
+            "2",
+            "--n-rollouts",
+            "2",
+            "--test-rollouts",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
         env=dict(os.environ, PYTHONWARNINGS="ignore"),
     )
     assert res.returncode == 0, res.stderr[-2000:]
-    summary = json.loads(res.stdout[res.stdout.index("{"):])
+    summary = json.loads(res.stdout[res.stdout.index("{") :])
     assert set(summary["best_design"]) == {"alpha3"}
     assert summary["iterations"] == 2 and summary["rollouts"] == 4
     assert Path(summary["plot"]).exists()

@@ -1,0 +1,100 @@
+"""Small file and provenance helpers shared by the policy, optimiser and experiment
+layers (standard library only, so :mod:`codesign.bo` may use them too)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import platform
+import subprocess
+import tempfile
+from collections.abc import Callable, Sequence
+from importlib import metadata
+from pathlib import Path
+from typing import IO, Any
+
+__all__ = [
+    "STACK",
+    "atomic_write",
+    "atomic_write_json",
+    "git_revision",
+    "package_versions",
+]
+
+#: The packages whose versions are recorded with every result and checkpoint.
+STACK: tuple[str, ...] = (
+    "codesign",
+    "torch",
+    "torchrl",
+    "tensordict",
+    "numpy",
+    "scipy",
+    "gymnasium",
+    "pymunk",
+    "pybullet",
+    "botorch",
+    "gpytorch",
+    "ax-platform",
+)
+
+
+def package_versions(packages: Sequence[str] = STACK) -> dict[str, str]:
+    """Python's version and each package's (``"missing"`` if not installed)."""
+    out = {"python": platform.python_version()}
+    for name in packages:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "missing"
+    return out
+
+
+@functools.cache
+def git_revision() -> str:
+    """``git rev-parse HEAD`` of the codesign source tree, or ``"unknown"``."""
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() or "unknown"
+
+
+def atomic_write(
+    path: str | os.PathLike[str], write: Callable[[IO[bytes]], None]
+) -> Path:
+    """Write a file atomically: ``write(fh)`` into a temporary file in the same
+    folder, fsync, then rename over ``path``. A crash mid-write leaves the previous
+    file intact. The file gets the usual permissions (``0o666`` minus the umask).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_json(
+    path: str | os.PathLike[str], data: Any, *, indent: int = 1, allow_nan: bool = True
+) -> Path:
+    """:func:`atomic_write` of ``data`` as JSON (with a final newline)."""
+    text = json.dumps(data, indent=indent, allow_nan=allow_nan) + "\n"
+    return atomic_write(path, lambda fh: fh.write(text.encode()))
