@@ -11,9 +11,8 @@ budget (:class:`TrainingSettings`, :class:`SweepSettings`, :class:`DesignSetting
   2 rollouts a pair and 2 test rollouts;
 * ``"paper"`` is the paper's protocol: the four environments, seeds 0-4, the PPO
   paper presets trained for the x-ranges of the paper's Fig. 5 (:data:`FIG5_FRAMES`:
-  Catch 5e6, VPush 2.5e6, PandaUPush 1e6, Scoop 1.25e6 frames, where the PPO presets'
-  own budgets are Catch 6e6, VPush 4e6 (the shipped VPush policy), PandaUPush 1e6,
-  Scoop 2e6), the reference's σ_ε sweeps
+  Catch 5e6, VPush 2.5e6, PandaUPush 1e6, Scoop 5e5 frames (see the constant for why
+  Scoop is shorter than the paper's 1.25e6), the reference's σ_ε sweeps
   (:data:`FIG6_SIGMAS`: Catch and VPush 0-0.9 step 0.1, Scoop 0-2.4 step 0.3,
   PandaUPush 0-3.6 step 0.4) with 50 rollouts a point per seed (250 over 5 seeds), and
   the reference's design optimisation settings
@@ -119,13 +118,16 @@ _ENV_IDS: tuple[str, ...] = (
 )
 
 #: Fig. 5 training frames per env: the x-ranges of the paper's Fig. 5 (Catch 5e6,
-#: VPush 2.5e6, PandaUPush 1e6, Scoop 1.25e6). The Table I and Fig. 6 policies are the
-#: same runs.
+#: VPush 2.5e6, PandaUPush 1e6) except Scoop: 5e5 instead of the paper's 1.25e6. Our
+#: Scoop policy reached 0.9 training success at 1.1e5 frames and 0.96 at 1.3e5 (the
+#: shipped run's log), and Scoop steps at ~700 frames/s here, so 1.25e6 frames x 20
+#: runs would cost ~10 h for a flat tail. The Table I and Fig. 6 policies are the same
+#: runs.
 FIG5_FRAMES: dict[str, int] = {
     "codesign/Catch-v0": 5_000_000,
     "codesign/VPush-v0": 2_500_000,
     "codesign/PandaUPush-v0": 1_000_000,
-    "codesign/Scoop-v0": 1_250_000,
+    "codesign/Scoop-v0": 500_000,
 }
 
 

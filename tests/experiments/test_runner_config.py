@@ -61,7 +61,7 @@ def test_presets_hold_the_paper_budgets() -> None:
         "codesign/Catch-v0": 5_000_000,
         "codesign/VPush-v0": 2_500_000,
         "codesign/PandaUPush-v0": 1_000_000,
-        "codesign/Scoop-v0": 1_250_000,
+        "codesign/Scoop-v0": 500_000,
     }
     for e in paper.envs:
         assert paper.design.budget(e, "mtbo") == PAPER_SETTINGS[e].iterations
