@@ -213,7 +213,8 @@ def field_docs() -> dict[str, str]:
 # Per-environment paper presets: what differs from the defaults. Frame budgets follow
 # the reference (reference-notes §1: Catch 5e6, VPush 5e6 requested / 1.8e6 used,
 # Panda 1e6, Scoop 2e6), adjusted to our measured learning curves: VPush plateaus near
-# 2.5e6 frames, Catch was still rising at 4e6.
+# 2.5e6 frames, Catch was still rising at 4e6, Scoop reached 0.96 training success at
+# 1.3e5 frames (so 5e5, not the reference's 2e6).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "codesign/Catch-v0": {"paper": {"total_frames": 6_000_000, "n_workers": 2}},
     "codesign/VPush-v0": {"paper": {"total_frames": 4_000_000, "n_workers": 2}},
@@ -231,7 +232,7 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "codesign/Scoop-v0": {
         "paper": {
-            "total_frames": 2_000_000,
+            "total_frames": 500_000,
             "n_envs": 32,
             "frames_per_env": 128,
             "minibatch_size": 1024,
