@@ -198,8 +198,8 @@ class TrainUnit(Unit):
         old, new = dict(stored["unit"]), self.describe()
         # Normalise through PPOConfig so a field added later (with its default) does
         # not orphan earlier runs; the trainer checks the same way on resume.
-        old_ppo = PPOConfig.from_dict(old.pop("ppo")).to_dict()
-        new_ppo = dict(new.pop("ppo"))
+        old_ppo = PPOConfig.from_dict(old.pop("ppo")).result_fields()
+        new_ppo = PPOConfig.from_dict(new.pop("ppo")).result_fields()
         old_frames, new_frames = (
             old_ppo.pop("total_frames"),
             new_ppo.pop("total_frames"),

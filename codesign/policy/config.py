@@ -11,7 +11,7 @@ import dataclasses
 import itertools
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, ClassVar
 
 __all__ = ["PRESETS", "PPOConfig", "field_docs", "preset"]
 
@@ -169,6 +169,18 @@ class PPOConfig:
             kwargs["disturbance_sigma"] = self.disturbance_sigma
         return kwargs
 
+    #: Fields that change how fast training runs but not what it computes (a test
+    #: checks that 1 and 2 env workers train to identical parameters); a run may be
+    #: resumed with other values of these.
+    RESULT_NEUTRAL: ClassVar[frozenset[str]] = frozenset({"n_workers"})
+
+    def result_fields(self) -> dict[str, Any]:
+        """:meth:`to_dict` without the :attr:`RESULT_NEUTRAL` fields."""
+        d = self.to_dict()
+        for name in self.RESULT_NEUTRAL:
+            d.pop(name)
+        return d
+
     def replace(self, **changes: Any) -> PPOConfig:
         """A copy with some fields changed (validated again)."""
         return dataclasses.replace(self, **changes)
@@ -216,8 +228,12 @@ def field_docs() -> dict[str, str]:
 # 2.5e6 frames, Catch was still rising at 4e6, Scoop reached 0.96 training success at
 # 1.3e5 frames (so 5e5, not the reference's 2e6).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "codesign/Catch-v0": {"paper": {"total_frames": 6_000_000, "n_workers": 2}},
-    "codesign/VPush-v0": {"paper": {"total_frames": 4_000_000, "n_workers": 2}},
+    # The planar envs step in ~15 µs: on this 2-core VM a second env-worker process
+    # loses more to the per-step wake-up latency (~1.5 ms) than it gains (measured:
+    # VPush PPO 20.5k frames/s with 1 worker, 15.8k with 2). The pybullet envs step
+    # 30-100x slower, so 2 workers pay off there.
+    "codesign/Catch-v0": {"paper": {"total_frames": 6_000_000}},
+    "codesign/VPush-v0": {"paper": {"total_frames": 4_000_000}},
     # The pybullet envs step 20-50x slower than the planar ones: fewer envs, longer
     # rollouts and more epochs per batch (the update is cheap next to collection).
     "codesign/PandaUPush-v0": {

@@ -149,15 +149,16 @@ def _episode_summary(
 
 
 def _check_resumable(saved: dict[str, Any], config: PPOConfig, path: Path) -> None:
-    old = PPOConfig.from_dict(saved["config"]).to_dict()
-    new = config.to_dict()
+    old = PPOConfig.from_dict(saved["config"]).result_fields()
+    new = config.result_fields()
     old.pop("total_frames")
     new.pop("total_frames")
     diff = {k: (old[k], new[k]) for k in new if old[k] != new[k]}
     if diff:
         raise CheckpointError(
             f"cannot resume {path}: the config differs in {diff} (saved, given); only "
-            "total_frames may change on resume"
+            f"total_frames (and {sorted(PPOConfig.RESULT_NEUTRAL)}) may change on "
+            "resume"
         )
     if "env_state" not in saved or "optimizer" not in saved:
         raise CheckpointError(f"{path} holds no resume state (a shipped policy?)")

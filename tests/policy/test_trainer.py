@@ -141,6 +141,12 @@ def test_existing_run_needs_resume_flag(smoke_run: Path, smoke_config) -> None: 
         train(smoke_config(), smoke_run, progress=False)
     with pytest.raises(CheckpointError, match="differs"):
         train(smoke_config(lr=1e-3), smoke_run, resume=True, progress=False)
+    # The number of env workers changes speed, not results: resuming with another
+    # number is allowed (here the run is finished: nothing more is trained).
+    before = _params(smoke_run / "policy.pt")
+    train(smoke_config(n_workers=2), smoke_run, resume=True, progress=False)
+    after = _params(smoke_run / "policy.pt")
+    assert all(torch.equal(before[k], after[k]) for k in before)
 
 
 def test_kill_and_resume_reaches_the_uninterrupted_result(
