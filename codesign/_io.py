@@ -97,4 +97,8 @@ def atomic_write_json(
 ) -> Path:
     """:func:`atomic_write` of ``data`` as JSON (with a final newline)."""
     text = json.dumps(data, indent=indent, allow_nan=allow_nan) + "\n"
-    return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+    def write(fh: IO[bytes]) -> None:
+        fh.write(text.encode())
+
+    return atomic_write(path, write)

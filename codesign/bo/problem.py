@@ -170,7 +170,7 @@ class DesignProblem(abc.ABC):
             raise ValueError("designs must be a sequence of designs; wrap one as [d]")
         else:
             rows = list(designs)
-        if isinstance(tasks, str) or np.ndim(tasks) != 1:
+        if isinstance(tasks, str) or np.ndim(np.asarray(tasks, dtype=object)) != 1:
             raise ValueError(
                 f"tasks must be a sequence with one task per design, got {tasks!r}; "
                 "wrap a single task as [task]"
