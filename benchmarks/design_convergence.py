@@ -42,7 +42,11 @@ def main() -> None:
     )
     args = parser.parse_args()
     out = Path(args.out)
-    summary: dict[str, dict[str, object]] = {}
+    summary_path = out / "summary.json"
+    # Envs run in separate invocations share one summary: update, never drop, entries.
+    summary: dict[str, dict[str, object]] = (
+        json.loads(summary_path.read_text()) if summary_path.exists() else {}
+    )
     for env in args.env:
         fig, ax = plt.subplots(figsize=(5, 3.4))
         summary[env] = {}
@@ -86,8 +90,8 @@ def main() -> None:
         fig.tight_layout()
         fig.savefig(out / f"{env}.png", dpi=120)
         plt.close(fig)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(json.dumps(summary, indent=2))
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
+    print(json.dumps({env: summary[env] for env in args.env}, indent=2))
 
 
 if __name__ == "__main__":
