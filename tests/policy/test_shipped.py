@@ -40,8 +40,16 @@ def test_card_files_are_complete() -> None:
         assert (card_path.parent / card["file"]).exists()
 
 
-def test_missing_shipped_policy_says_what_to_do() -> None:
-    missing = [e for e in ENV_IDS if not pretrained_path(e).exists()]
-    for env_id in missing:
-        with pytest.raises(FileNotFoundError, match="codesign train"):
-            UniversalPolicy.pretrained(env_id)
+def test_every_registered_env_ships_a_policy() -> None:
+    for env_id in ENV_IDS:
+        assert pretrained_path(env_id).is_file(), env_id
+
+
+def test_missing_shipped_policy_says_what_to_do(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import codesign.policy.universal as universal
+
+    monkeypatch.setattr(universal, "pretrained_path", lambda env_id: tmp_path / "no.pt")
+    with pytest.raises(FileNotFoundError, match="codesign train codesign/VPush-v0"):
+        UniversalPolicy.pretrained("codesign/VPush-v0")
