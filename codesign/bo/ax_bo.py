@@ -66,7 +66,7 @@ from codesign.bo.result import IterationRecord, OptimizationResult
 __all__ = ["BOConfig", "run_bo"]
 
 METRIC = "score"
-_MAX_INFEASIBLE_RETRIES = 20
+_MAX_INFEASIBLE_RETRIES = 50
 
 
 @dataclass(frozen=True)
@@ -134,11 +134,19 @@ def quiet_ax() -> Iterator[None]:
         levels = [lg.level for lg in loggers]
         for lg in loggers:
             lg.setLevel(logging.WARNING)
+            lg.addFilter(_drop_constant_outcome)
         try:
             yield
         finally:
             for lg, level in zip(loggers, levels, strict=True):
                 lg.setLevel(level)
+                lg.removeFilter(_drop_constant_outcome)
+
+
+def _drop_constant_outcome(record: logging.LogRecord) -> bool:
+    # Expected, not alarming, early in a constrained run: infeasible proposals are told
+    # the worst score seen (see _ask), which can equal every other score.
+    return "is constant, within tolerance" not in record.getMessage()
 
 
 def _make_client(problem: DesignProblem, config: BOConfig, seed: int) -> Any:
@@ -195,8 +203,18 @@ def _make_client(problem: DesignProblem, config: BOConfig, seed: int) -> Any:
     return client
 
 
-def _ask(client: Any, problem: DesignProblem) -> tuple[int, np.ndarray, int]:
-    """One feasible design from Ax: (trial index, design, infeasible proposals seen)."""
+def _ask(
+    client: Any, problem: DesignProblem, values: list[float]
+) -> tuple[int, np.ndarray, int]:
+    """One feasible design from Ax: (trial index, design, infeasible proposals seen).
+
+    A proposal that violates a design-space constraint (e.g. Panda's crossing
+    segments: not expressible as Ax's linear parameter constraints) is never
+    evaluated and never charged. Once scores exist it is told to Ax as the worst
+    score seen so far, so Ax's model learns to leave that region (a failed trial
+    would teach it nothing, and a deterministic acquisition would propose it again);
+    before any score exists it is marked failed, and Sobol moves on.
+    """
     names = problem.design_space.names
     for failed in range(_MAX_INFEASIBLE_RETRIES + 1):
         ((index, params),) = client.get_next_trials(max_trials=1).items()
@@ -207,10 +225,17 @@ def _ask(client: Any, problem: DesignProblem) -> tuple[int, np.ndarray, int]:
         )
         if problem.design_space.contains(design):
             return index, design, failed
-        client.mark_trial_failed(index, failed_reason="violates a design constraint")
+        if values:
+            client.complete_trial(trial_index=index, raw_data={METRIC: min(values)})
+        else:
+            client.mark_trial_failed(
+                index, failed_reason="violates a design constraint"
+            )
     raise RuntimeError(
         f"Ax proposed {_MAX_INFEASIBLE_RETRIES + 1} designs in a row that violate the "
-        f"design constraints {[c.name for c in problem.design_space.constraints]}"
+        f"design constraints {[c.name for c in problem.design_space.constraints]}, "
+        "even after each was told the worst score seen; the feasible region may be "
+        "too small for BO over the box (try method='ga' or 'mtbo')"
     )
 
 
@@ -274,7 +299,7 @@ def run_bo(
         client = _make_client(problem, config, seed)
         # Replay: same asks, saved answers, nothing evaluated or charged.
         for r in result.iterations:
-            index, design, _ = _ask(client, problem)
+            index, design, _ = _ask(client, problem, values)
             saved = np.array(r.designs[0], dtype=np.float64)
             if not np.allclose(design, saved, rtol=0.0, atol=1e-9 * float(span.max())):
                 raise RuntimeError(
@@ -290,7 +315,7 @@ def run_bo(
         )
         for i in range(len(result.iterations), budget):
             start = time.perf_counter()
-            index, design, n_failed = _ask(client, problem)
+            index, design, n_failed = _ask(client, problem, values)
             ev = evaluate_on_tasks(problem, design[None], tasks)
             value = float(aggregate(ev.scores, len(tasks), beta, config.aggregate)[0])
             client.complete_trial(trial_index=index, raw_data={METRIC: value})

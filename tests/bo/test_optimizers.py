@@ -257,3 +257,34 @@ def test_constrained_design_space_is_respected(fast_mtbo) -> None:
         designs, _, _ = result.all_pairs()
         assert np.all(designs.sum(-1) <= 1.0 + 1e-12)
         assert np.all(result.best_designs.sum(-1) <= 1.0 + 1e-12)
+
+
+def test_ax_bo_steers_away_from_infeasible_proposals(tmp_path) -> None:
+    # The synthetic optimum lies outside a small feasible corner (a + b <= 0.4 of the
+    # unit box: 8 % of it), so Ax proposes infeasible designs; each is told the worst
+    # score seen instead of being evaluated, and the run still completes, feasible,
+    # charged for feasible designs only, and resumes to the same history.
+    space = DesignSpace(
+        [Parameter("a", 0.0, 1.0), Parameter("b", 0.0, 1.0)],
+        [Constraint("a_plus_b_below_0.4", lambda d: 0.4 - d[0] - d[1])],
+    )
+    problem = SyntheticMultiTaskProblem.finite(2, 2, design_space=space)
+    config = BOConfig(n_init=3, score_raw_samples=64)
+    kwargs = dict(budget=8, beta=1.0, seed=0, config=config)
+    full = optimize(problem, "bo", **kwargs)
+    designs, _, _ = full.all_pairs()
+    assert len(full.iterations) == 8
+    assert np.all(designs.sum(-1) <= 0.4 + 1e-12)
+    assert np.all(full.best_designs.sum(-1) <= 0.4 + 1e-12)
+    assert sum(r.info["infeasible_proposals"] for r in full.iterations) > 0
+    assert full.iterations[-1].rollouts_total == 8 * 2 * problem.rollouts_per_pair
+
+    def kill_after_five(record, result) -> None:
+        if record.iteration == 4:
+            raise _Killed
+
+    path = tmp_path / "bo.json"
+    with pytest.raises(_Killed):
+        optimize(problem, "bo", **kwargs, out_path=path, callback=kill_after_five)
+    resumed = optimize(problem, "bo", **kwargs, out_path=path, resume=True)
+    assert resumed.comparable() == full.comparable()
