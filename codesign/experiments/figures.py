@@ -131,7 +131,7 @@ def plot_fig5(
             c = c[c["n_seeds"] > 0]
             if c.empty:
                 continue
-            x = c["frames"].to_numpy(dtype=float)
+            x = c["frames"].to_numpy(dtype=float) / 1e6
             y = c["mean"].to_numpy(dtype=float)
             n = int(c["n_seeds"].max())
             ax.plot(x, y, color=_COLORS[v.name], label=f"{v.label} (n={n})")
@@ -143,7 +143,7 @@ def plot_fig5(
         ax.set_title(
             f"{ENV_LABELS.get(env, env)} (σ_ε = {PAPER_TRAIN_SIGMA.get(env, '?')})"
         )
-        ax.set_xlabel("training frames")
+        ax.set_xlabel("training frames (millions)")
         ax.set_ylim(-0.02, 1.02)
         ax.grid(alpha=0.3)
         if not data.empty:
