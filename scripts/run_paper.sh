@@ -11,6 +11,7 @@ for env in VPush Catch PandaUPush Scoop; do
     echo "$(date '+%F %T') start $kind $env"
     codesign experiment "$kind" --preset paper --env "$env" --quiet \
       >> "results/logs/$kind-$env.json" 2>> "results/logs/$kind-$env.log"
-    echo "$(date '+%F %T') end $kind $env rc=$?"
+    rc=$?  # 1 when a unit failed (the log says which); the others still ran
+    echo "$(date '+%F %T') end $kind $env rc=$rc"
   done
 done
