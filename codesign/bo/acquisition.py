@@ -25,6 +25,7 @@ BoTorch's own analytic acquisitions they honour ``posterior_transform`` (Ax pass
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -38,6 +39,7 @@ from botorch.acquisition.input_constructors import (
 from botorch.acquisition.objective import PosteriorTransform
 from botorch.models.model import Model
 from botorch.utils.transforms import t_batch_mode_transform
+from linear_operator.utils.warnings import NumericalWarning
 from torch import Tensor
 
 __all__ = ["ContinuousTaskUCB", "TaskUCB", "count_based_lambdas"]
@@ -119,7 +121,7 @@ class TaskUCB(AnalyticAcquisitionFunction):
     def forward(self, X: Tensor) -> Tensor:
         r"""Evaluate on ``(b1 x ... x bk) x 1 x d`` inputs -> ``b1 x ... x bk``."""
         lam = self._task_weights(X[..., 0, self.task_column])  # b
-        mean, sigma = self._mean_and_sigma(X)  # b x 1 each
+        mean, sigma = _mean_and_sigma(self, X)  # b x 1 each
         assert sigma is not None
         mean, sigma = mean.squeeze(-1), sigma.squeeze(-1)
         return (mean if self.maximize else -mean) + lam.to(sigma) * sigma
@@ -212,7 +214,7 @@ class ContinuousTaskUCB(AnalyticAcquisitionFunction):
     def forward(self, X: Tensor) -> Tensor:
         r"""Evaluate on ``(b1 x ... x bk) x 1 x d`` inputs -> ``b1 x ... x bk``."""
         lam = self._task_weights(X[..., 0, self.task_column])  # b
-        mean, sigma = self._mean_and_sigma(X)  # b x 1 each
+        mean, sigma = _mean_and_sigma(self, X)  # b x 1 each
         assert sigma is not None
         mean, sigma = mean.squeeze(-1), sigma.squeeze(-1)
         return (mean if self.maximize else -mean) + lam.to(sigma) * sigma
@@ -301,3 +303,24 @@ for _cls, _fn in (
 ):
     if _cls not in ACQF_INPUT_CONSTRUCTOR_REGISTRY:
         acqf_input_constructor(_cls)(_fn)
+
+
+def _mean_and_sigma(
+    acqf: AnalyticAcquisitionFunction, X: Tensor
+) -> tuple[Tensor, Tensor]:
+    """BoTorch's ``_mean_and_sigma`` without gpytorch's negative-variance warning.
+
+    At (or next to) an observed pair of a low-noise model the posterior variance
+    rounds to a tiny negative number; gpytorch warns and rounds it up to 1e-10, and
+    BoTorch clamps it to ``min_var`` again, so the value is right and the warning,
+    raised on every such point of every acquisition optimisation, is noise.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings(
+            "ignore",
+            message="Negative variance values detected",
+            category=NumericalWarning,
+        )
+        mean, sigma = acqf._mean_and_sigma(X)
+    assert sigma is not None  # compute_sigma defaults to True
+    return mean, sigma
