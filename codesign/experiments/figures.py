@@ -95,6 +95,22 @@ def _no_data(ax: Any, what: str = "no data yet") -> None:
 # =====================================================================================
 # Fig. 5 and Fig. 6
 # =====================================================================================
+def _curve_panels(
+    source: str | Path | pd.DataFrame,
+    load: Any,
+    envs: Iterable[str] | None,
+    bands: str,
+) -> tuple[pd.DataFrame, list[str], Figure, np.ndarray]:
+    """Shared set-up of the Fig. 5 / Fig. 6 plots: check ``bands``, load the curves
+    (``load(root, envs=...)`` unless a frame is given), one panel per env."""
+    if bands not in ("paper", "all", "none"):
+        raise ValueError(f"bands must be 'paper', 'all' or 'none', got {bands!r}")
+    curves = source if isinstance(source, pd.DataFrame) else load(source, envs=envs)
+    env_list = _env_order(envs if envs is not None else curves["env"]) or ["VPush"]
+    fig, axes = _subplots(1, len(env_list), (3.6 * len(env_list), 3.2))
+    return curves, env_list, fig, axes
+
+
 def plot_fig5(
     source: str | Path | pd.DataFrame,
     path: str | Path,
@@ -115,15 +131,9 @@ def plot_fig5(
     Returns:
         The PNG path.
     """
-    if bands not in ("paper", "all", "none"):
-        raise ValueError(f"bands must be 'paper', 'all' or 'none', got {bands!r}")
-    curves = (
-        source
-        if isinstance(source, pd.DataFrame)
-        else analysis.fig5_curves(source, envs=envs)
+    curves, env_list, fig, axes = _curve_panels(
+        source, analysis.fig5_curves, envs, bands
     )
-    env_list = _env_order(envs if envs is not None else curves["env"]) or ["VPush"]
-    fig, axes = _subplots(1, len(env_list), (3.6 * len(env_list), 3.2))
     for ax, env in zip(axes[0], env_list, strict=True):
         data = curves[curves["env"] == env]
         for v in PAPER_VARIANTS:
@@ -176,15 +186,9 @@ def plot_fig6(
     Returns:
         The PNG path.
     """
-    if bands not in ("paper", "all", "none"):
-        raise ValueError(f"bands must be 'paper', 'all' or 'none', got {bands!r}")
-    curves = (
-        source
-        if isinstance(source, pd.DataFrame)
-        else analysis.fig6_curves(source, envs=envs)
+    curves, env_list, fig, axes = _curve_panels(
+        source, analysis.fig6_curves, envs, bands
     )
-    env_list = _env_order(envs if envs is not None else curves["env"]) or ["VPush"]
-    fig, axes = _subplots(1, len(env_list), (3.6 * len(env_list), 3.2))
     for ax, env in zip(axes[0], env_list, strict=True):
         data = curves[curves["env"] == env]
         for v in PAPER_VARIANTS:
