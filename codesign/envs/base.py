@@ -208,12 +208,13 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(
                 f"action must have {self.action_dim} values, got {len(values)}"
             )
-        for x in values:
-            if not math.isfinite(x):
-                raise ValueError(f"action must be finite, got {action!r}")
-        out = self._step_sim(
-            np.array([-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in values])
-        )
+        if not math.isfinite(sum(values)):  # one check for the common case
+            for x in values:
+                if not math.isfinite(x):
+                    raise ValueError(f"action must be finite, got {action!r}")
+        if min(values) < -1.0 or max(values) > 1.0:
+            values = [-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in values]
+        out = self._step_sim(tuple(values))
         reward = (
             self.w_int * out.reward_int
             + self.w_suc * out.reward_suc
@@ -232,7 +233,12 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
             info.update(out.info)
         terminated = bool(out.success or out.failure)
         truncated = False
-        if not math.isfinite(float(obs @ obs) + reward):
+        # Design and task slices are finite by validation: only the state can blow up.
+        # A sum is finite iff every term is (short of an overflow near 1e308, itself a
+        # blow-up); on a tuple it costs a fifth of ``obs @ obs``.
+        state = out.state
+        total = sum(state) if isinstance(state, tuple | list) else float(obs @ obs)
+        if not math.isfinite(total + reward):
             # A blow-up: hand back a clean observation and end the episode.
             obs[:] = 0.0
             self._obs_buf[: self.state_dim] = 0.0
@@ -268,8 +274,13 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         """
         raise NotImplementedError
 
-    def _step_sim(self, action: np.ndarray) -> SimStep:
-        """Apply a clipped action in [-1, 1], simulate one control step, report it."""
+    def _step_sim(self, action: tuple[float, ...]) -> SimStep:
+        """Apply a clipped action, simulate one control step, report it.
+
+        ``action`` is a tuple of ``action_dim`` Python floats in [-1, 1] (cheaper than
+        an array on 1-6 values; convert with ``np.asarray`` where vector maths helps).
+        Returning ``state`` as a tuple of floats is the fast path of the blow-up guard.
+        """
         raise NotImplementedError
 
     def _render_frame(self) -> np.ndarray:

@@ -3,6 +3,13 @@
 The paper's first environment (§V-A.1), rebuilt on pymunk 7 with the reference's
 numbers (Box2D there; see ``reference-notes.md`` §2) and its known bugs fixed.
 See :class:`Catch` for the full description.
+
+The hot loop (the basket velocity, the physics substeps, the state reads, the kick)
+calls the Chipmunk functions of pymunk's own cffi module directly
+(``pymunk._chipmunk_cffi.lib``), as :mod:`codesign.envs.vpush` does: ``Space.step`` and
+the ``Body`` properties wrap them in Python bookkeeping this scene does not need (no
+bodies are added or removed during a step, no post-step callbacks), which cost more
+than the physics itself here (a Catch substep is about 0.6 µs of Chipmunk).
 """
 
 from __future__ import annotations
@@ -13,6 +20,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
 from codesign.envs._pymunk import dispose_space
 from codesign.envs.base import CodesignEnv, SimStep
@@ -92,6 +100,15 @@ _NO_CAGE = EnergyBoundedScore(0.0, 0.0, 0.0)
 _NOISE_BLOCK = 128
 _LENGTH_BOUNDS = (5.0, 10.0)
 _ANGLE_BOUNDS = (math.pi / 2, math.pi)
+
+
+# Chipmunk entry points of the hot loop (see the module docstring).
+_space_step = _cp.cpSpaceStep
+_set_velocity = _cp.cpBodySetVelocity
+_get_position = _cp.cpBodyGetPosition
+_get_velocity = _cp.cpBodyGetVelocity
+_get_angle = _cp.cpBodyGetAngle
+_get_angular_velocity = _cp.cpBodyGetAngularVelocity
 
 
 def _flag_table_contact(
@@ -454,9 +471,24 @@ class Catch(CodesignEnv):
             data=self._contact,
         )
         self.space, self.basket, self.object = space, basket, obj
+        # Chipmunk handles of the hot loop (kept alive by the pymunk objects above).
+        self._sp, self._bp, self._op = space._space, basket._body, obj._body
         self._basket_shapes, self._object_shape = pieces, shape
         self._square = self.task_space.names[task] == "square"
         self._mass = mass
+
+    # -- pickling ----------------------------------------------------------------------
+    _HANDLES: ClassVar[tuple[str, ...]] = ("_sp", "_bp", "_op")
+
+    def __getstate__(self) -> dict[str, Any]:
+        # cffi pointers cannot be pickled; pymunk pickles the space and its bodies.
+        return {k: v for k, v in self.__dict__.items() if k not in self._HANDLES}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        if "space" in state:
+            self._sp = self.space._space
+            self._bp, self._op = self.basket._body, self.object._body
 
     # -- CodesignEnv hooks -----------------------------------------------------------
     def _reset_sim(self, design: np.ndarray, task: int | float) -> np.ndarray:
@@ -474,17 +506,17 @@ class Catch(CodesignEnv):
         self._d_prev = self._d
         return np.asarray(state, dtype=np.float32)
 
-    def _step_sim(self, action: np.ndarray) -> SimStep:
+    def _step_sim(self, action: tuple[float, ...]) -> SimStep:
         bx = self._bx
         v = MAX_SPEED * float(action[0])
         # Keep the whole basket inside the world: never step past the ends.
         lo, hi = (self._x_lo - bx) * CONTROL_HZ, (self._x_hi - bx) * CONTROL_HZ
         v = lo if v < lo else (hi if v > hi else v)
-        self.basket.velocity = (v, 0.0)
+        _set_velocity(self._bp, (v, 0.0))
         self._v = v
-        step, h = self.space.step, self._h
+        sp, h = self._sp, self._h
         for _ in range(self.substeps):
-            step(h)
+            _space_step(sp, h)
         state = self._observe(self.disturbance_sigma)
 
         d = self._d
@@ -517,9 +549,9 @@ class Catch(CodesignEnv):
         Updates the touchdown prediction, the hold counter and the caging score, and
         returns the state part of the observation.
         """
-        obj = self.object
-        ox, oy = obj.position
-        ovx, ovy = obj.velocity
+        op = self._op
+        p, v = _get_position(op), _get_velocity(op)
+        ox, oy, ovx, ovy = p.x, p.y, v.x, v.y
         if sigma > 0.0:
             i = self._noise_at
             if i >= len(self._noise):
@@ -530,9 +562,9 @@ class Catch(CodesignEnv):
             ovx += sigma * self._noise[i]
             ovy += sigma * self._noise[i + 1]
             self._noise_at = i + 2
-            obj.velocity = (ovx, ovy)
-        theta = obj.angle
-        bx = self.basket.position.x
+            _set_velocity(op, (ovx, ovy))
+        theta = _get_angle(op)
+        bx = _get_position(self._bp).x
         self._bx = bx
         rx, ry = ox - bx, oy - BASKET_Y
         # Ballistic touchdown from the current state: y(τ) = y_touch.
@@ -577,7 +609,7 @@ class Catch(CodesignEnv):
             tau / TIME_SCALE,
             math.sin(theta),
             math.cos(theta),
-            obj.angular_velocity / ANG_VEL_SCALE,
+            _get_angular_velocity(op) / ANG_VEL_SCALE,
             self._hold / self.hold_steps,
         )
 

@@ -963,7 +963,9 @@ class PandaUPush(CodesignEnv):
         self._read_state()
 
     # -- one control step of physics (deterministic given its inputs) ------------------
-    def _advance(self, action: np.ndarray, force: np.ndarray | None) -> None:
+    def _advance(
+        self, action: Sequence[float] | np.ndarray, force: np.ndarray | None
+    ) -> None:
         """Track the commanded tool velocity for one control step.
 
         Args:
@@ -1100,7 +1102,7 @@ class PandaUPush(CodesignEnv):
         self._potential = self._potential_of()
         return self._state()
 
-    def _step_sim(self, action: np.ndarray) -> SimStep:
+    def _step_sim(self, action: tuple[float, ...]) -> SimStep:
         self._check_open()
         if self._episode is None:
             raise RuntimeError("call reset() before step()")

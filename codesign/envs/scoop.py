@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
+from collections.abc import Sequence
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -961,10 +962,13 @@ class Scoop(CodesignEnv):
                 scene.push_cube(forces[i // DISTURBANCE_SUBSTEPS].tolist())
             scene.substep()
 
-    def _step_sim(self, action: np.ndarray, estimate: bool = True) -> SimStep:
+    def _step_sim(
+        self, action: Sequence[float] | np.ndarray, estimate: bool = True
+    ) -> SimStep:
         scene = self._scene
         assert scene is not None and self._episode is not None, "reset() first"
-        self._episode["actions"].append(np.array(action, dtype=np.float64))
+        action = np.array(action, dtype=np.float64)
+        self._episode["actions"].append(action)
         self._advance(action)
 
         pos, _ = scene.cube_pose()

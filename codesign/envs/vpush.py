@@ -606,8 +606,8 @@ class VPush(CodesignEnv):
         state, self._phi, *_ = self._measure()
         return np.asarray(state, dtype=np.float32)
 
-    def _step_sim(self, action: np.ndarray) -> SimStep:
-        a_fwd, a_side, a_turn = action.tolist()
+    def _step_sim(self, action: tuple[float, ...]) -> SimStep:
+        a_fwd, a_side, a_turn = action
         tp, sp = self._tp, self._sp
         th = _get_angle(tp)
         c, s = math.cos(th), math.sin(th)
