@@ -3,8 +3,34 @@
 from __future__ import annotations
 
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 
-__all__ = ["dispose_space"]
+__all__ = [
+    "dispose_space",
+    "get_angle",
+    "get_angular_velocity",
+    "get_position",
+    "get_velocity",
+    "set_angular_velocity",
+    "set_force",
+    "set_velocity",
+    "space_step",
+]
+
+# Chipmunk entry points for the envs' hot loops. ``Space.step`` and the ``Body``
+# properties wrap these in Python bookkeeping (locking, deferred additions, post-step
+# callbacks, vector conversions) that a scene which adds or removes nothing during a
+# step does not need, and which costs more than a small scene's physics. They take
+# pymunk 7's internal handles (``Space._space``, ``Body._body``); the env tests catch
+# a break. Bodies set this way are the same bodies pymunk's API reads.
+space_step = _cp.cpSpaceStep
+set_force = _cp.cpBodySetForce
+set_velocity = _cp.cpBodySetVelocity
+set_angular_velocity = _cp.cpBodySetAngularVelocity
+get_position = _cp.cpBodyGetPosition
+get_velocity = _cp.cpBodyGetVelocity
+get_angle = _cp.cpBodyGetAngle
+get_angular_velocity = _cp.cpBodyGetAngularVelocity
 
 
 def dispose_space(space: pymunk.Space | None) -> None:

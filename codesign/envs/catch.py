@@ -5,8 +5,8 @@ numbers (Box2D there; see ``reference-notes.md`` §2) and its known bugs fixed.
 See :class:`Catch` for the full description.
 
 The hot loop (the basket velocity, the physics substeps, the state reads, the kick)
-calls the Chipmunk functions of pymunk's own cffi module directly
-(``pymunk._chipmunk_cffi.lib``), as :mod:`codesign.envs.vpush` does: ``Space.step`` and
+calls the Chipmunk functions of pymunk's own cffi module directly (through
+:mod:`codesign.envs._pymunk`), as :mod:`codesign.envs.vpush` does: ``Space.step`` and
 the ``Body`` properties wrap them in Python bookkeeping this scene does not need (no
 bodies are added or removed during a step, no post-step callbacks), which cost more
 than the physics itself here (a Catch substep is about 0.6 µs of Chipmunk).
@@ -20,9 +20,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib as _cp
 
 from codesign.envs._pymunk import dispose_space
+from codesign.envs._pymunk import get_angle as _get_angle
+from codesign.envs._pymunk import get_angular_velocity as _get_angular_velocity
+from codesign.envs._pymunk import get_position as _get_position
+from codesign.envs._pymunk import get_velocity as _get_velocity
+from codesign.envs._pymunk import set_velocity as _set_velocity
+from codesign.envs._pymunk import space_step as _space_step
 from codesign.envs.base import CodesignEnv, SimStep
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.robustness.energy_bounded import (
@@ -100,15 +105,6 @@ _NO_CAGE = EnergyBoundedScore(0.0, 0.0, 0.0)
 _NOISE_BLOCK = 128
 _LENGTH_BOUNDS = (5.0, 10.0)
 _ANGLE_BOUNDS = (math.pi / 2, math.pi)
-
-
-# Chipmunk entry points of the hot loop (see the module docstring).
-_space_step = _cp.cpSpaceStep
-_set_velocity = _cp.cpBodySetVelocity
-_get_position = _cp.cpBodyGetPosition
-_get_velocity = _cp.cpBodyGetVelocity
-_get_angle = _cp.cpBodyGetAngle
-_get_angular_velocity = _cp.cpBodyGetAngularVelocity
 
 
 def _flag_table_contact(

@@ -22,9 +22,15 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib as _cp
 
 from codesign.envs._pymunk import dispose_space
+from codesign.envs._pymunk import get_angle as _get_angle
+from codesign.envs._pymunk import get_position as _get_position
+from codesign.envs._pymunk import get_velocity as _get_velocity
+from codesign.envs._pymunk import set_angular_velocity as _set_angular_velocity
+from codesign.envs._pymunk import set_force as _set_force
+from codesign.envs._pymunk import set_velocity as _set_velocity
+from codesign.envs._pymunk import space_step as _space_step
 from codesign.envs.base import CodesignEnv, SimStep
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.robustness.partial_caging import (
@@ -95,15 +101,6 @@ _MID = 0.5 * (WORKSPACE[0] + WORKSPACE[1])
 _HALF = 0.5 * (WORKSPACE[1] - WORKSPACE[0])
 _INV_CONTROL_DT = 1.0 / CONTROL_DT
 _CAGE_REACH_SQ = (FINGER_LENGTH + CAGE_RADIUS) ** 2
-
-# Chipmunk entry points of the hot loop (see the module docstring).
-_space_step = _cp.cpSpaceStep
-_set_force = _cp.cpBodySetForce
-_set_velocity = _cp.cpBodySetVelocity
-_set_angular_velocity = _cp.cpBodySetAngularVelocity
-_get_position = _cp.cpBodyGetPosition
-_get_velocity = _cp.cpBodyGetVelocity
-_get_angle = _cp.cpBodyGetAngle
 
 
 def finger_polygons(
