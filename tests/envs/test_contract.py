@@ -249,3 +249,27 @@ def test_scripted_controller_runs(env_id: str) -> None:
         if env.step(action)[2]:
             break
     env.close()
+
+
+def test_actions_are_checked_and_clipped(env_id: str) -> None:
+    """Non-finite or wrong-length actions raise; out-of-range ones act as clipped."""
+    big, clipped = make(env_id), make(env_id)
+    dim = big.action_space.shape[0]
+    big.reset(seed=5)
+    clipped.reset(seed=5)
+    rng = np.random.default_rng(2)
+    for _ in range(15):
+        a = rng.uniform(-3, 3, dim)
+        a[0] = 1e308 if rng.random() < 0.5 else -1e308  # finite, sums overflow
+        ra = big.step(np.full(dim, a[0]) if dim > 1 else a)
+        rb = clipped.step(np.clip(np.full(dim, a[0]) if dim > 1 else a, -1, 1))
+        assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
+        ra, rb = big.step(a), clipped.step(np.clip(a, -1, 1))
+        assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
+        if ra[2] or ra[3]:
+            break
+    for bad in (np.full(dim, np.nan), np.full(dim, np.inf), np.zeros(dim + 1)):
+        with pytest.raises(ValueError, match="action must"):
+            big.step(bad)
+    big.close()
+    clipped.close()
