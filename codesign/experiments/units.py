@@ -169,7 +169,11 @@ class TrainUnit(Unit):
 
     @property
     def cpus(self) -> int:  # type: ignore[override]
-        return max(1, int(self.ppo.n_workers))
+        # Both the env workers and torch's intra-op threads keep a core busy. Counting
+        # only the workers let two trainings with 2 torch threads each share a 2-core
+        # machine: each then ran ~14x slower (VPush: 1.7k instead of 23.7k frames/s;
+        # the threads' synchronisation stalls when they outnumber the cores).
+        return max(1, int(self.ppo.n_workers), int(self.ppo.torch_threads))
 
     @property
     def policy_key(self) -> str:

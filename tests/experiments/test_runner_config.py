@@ -118,3 +118,13 @@ def test_plans_have_their_units_and_dependencies() -> None:
     paper = plan_experiment("fig6", "paper")
     assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
     assert sum(isinstance(u, SweepUnit) for u in paper.units) == 20 * (10 + 10 + 10 + 9)
+
+
+def test_training_units_reserve_a_core_per_torch_thread() -> None:
+    """Two trainings with 2 torch threads each must not share 2 slots (they stall)."""
+    paper = plan_experiment("fig5", "paper")
+    for u in paper.units:
+        assert isinstance(u, TrainUnit)
+        assert u.cpus == max(u.ppo.n_workers, u.ppo.torch_threads) >= 2
+    sweep = next(u for u in plan_experiment("fig6", "paper").units if u.cpus == 1)
+    assert isinstance(sweep, SweepUnit)
