@@ -15,11 +15,17 @@ the OOM killer): the runner retries such a unit alone once before it gives up.
   the dashboard off, in a temporary folder, with token auth off unless the user set
   ``RAY_AUTH_MODE``, and shuts down at the end. On a cluster the results root must be
   a path every node sees (a shared file system).
+
+Every unit runs under an exclusive lock on ``<root>/.locks/<key>.lock`` (``flock``,
+released by the kernel when the process ends, so a crash never leaves it stale): a
+second runner on the same results tree fails that unit at once with
+:class:`UnitBusyError` instead of computing it twice into the same files.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing as mp
 import os
@@ -29,6 +35,7 @@ import sys
 import tempfile
 import time
 import traceback
+from collections.abc import Iterator
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Protocol
@@ -40,6 +47,7 @@ __all__ = [
     "Backend",
     "LocalBackend",
     "RayBackend",
+    "UnitBusyError",
     "check_backend",
     "execute_unit",
     "make_backend",
@@ -51,6 +59,49 @@ BACKENDS: tuple[str, ...] = ("local", "ray")
 Outcome = dict[str, Any]
 
 
+class UnitBusyError(RuntimeError):
+    """Another process holds the unit's lock (a second runner on the same tree)."""
+
+
+def unit_lock_path(root: Path, key: str) -> Path:
+    """The lock file of the unit ``key`` under the results root."""
+    return root / ".locks" / f"{key}.lock"
+
+
+@contextlib.contextmanager
+def unit_lock(root: Path, key: str) -> Iterator[None]:
+    """Hold the unit's exclusive lock while the block runs.
+
+    Raises:
+        UnitBusyError: another process holds it.
+    """
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: no locking (best effort)
+        yield
+        return
+    path = unit_lock_path(root, key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "unknown"
+            raise UnitBusyError(
+                f"unit {key} is being run by another process ({holder}; lock {path}): "
+                "run one runner per results tree at a time, or wait for it and rerun"
+            ) from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()} on {os.uname().nodename}\n")
+        fh.flush()
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def execute_unit(unit: Unit, root: str) -> Outcome:
     """Run one unit (in a worker process) and report what happened; never raises."""
     t0 = time.perf_counter()
@@ -60,7 +111,8 @@ def execute_unit(unit: Unit, root: str) -> Outcome:
         # Units run side by side: one intra-op thread each unless the unit asks for
         # more (training sets its config's torch_threads itself).
         torch.set_num_threads(1)
-        ran = unit.run(Path(root))
+        with unit_lock(Path(root), unit.key):
+            ran = unit.run(Path(root))
         status, error, tb = ("ran" if ran else "skipped"), None, None
     except Exception as exc:  # reported to the runner, which carries on
         status, error, tb = (

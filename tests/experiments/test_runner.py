@@ -57,10 +57,11 @@ def cli(*args: str, env: dict[str, str] | None = None) -> dict[str, Any]:
 
 
 def snapshot(root: Path) -> dict[str, int]:
+    # The results files (the runner's unit locks under .locks/ are bookkeeping).
     return {
         str(p.relative_to(root)): p.stat().st_mtime_ns
         for p in root.rglob("*")
-        if p.is_file()
+        if p.is_file() and p.relative_to(root).parts[0] != ".locks"
     }
 
 

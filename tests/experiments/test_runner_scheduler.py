@@ -157,3 +157,27 @@ def test_backend_choices_are_validated() -> None:
         make_backend("local", 0)
     with pytest.raises(ValueError, match="ray_address needs backend='ray'"):
         make_backend("local", 1, ray_address="auto")
+
+
+def test_a_unit_another_runner_holds_is_not_run_twice(tmp_path: Path) -> None:
+    # Another runner (here: this process, through a second open file) holds "a"'s
+    # lock: "a" fails at once with a message that says so, "b" beside it still runs,
+    # and once the lock is released (that runner gone) a rerun computes "a".
+    import fcntl
+
+    from codesign.experiments.backends import unit_lock_path
+
+    path = unit_lock_path(tmp_path, "a")
+    path.parent.mkdir(parents=True)
+    with open(path, "w") as other:
+        other.write("pid 12345 on elsewhere\n")
+        other.flush()
+        fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        results = schedule([FakeUnit("a"), FakeUnit("b")], tmp_path, InlineBackend())
+        assert results["a"].status == "failed" and results["b"].status == "ran"
+        assert "UnitBusyError" in (results["a"].error or "")
+        assert "pid 12345 on elsewhere" in (results["a"].error or "")
+        assert not (tmp_path / "a.json").exists()
+    results = schedule([FakeUnit("a"), FakeUnit("b")], tmp_path, LocalBackend(1))
+    assert results["a"].status == "ran" and results["b"].status == "skipped"
+    assert "pid" in path.read_text()  # the runner that ran it signed the lock
