@@ -50,6 +50,7 @@ __all__ = [
     "UnitBusyError",
     "check_backend",
     "execute_unit",
+    "held_unit_locks",
     "make_backend",
 ]
 
@@ -100,6 +101,27 @@ def unit_lock(root: Path, key: str) -> Iterator[None]:
             yield
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def held_unit_locks(root: Path) -> dict[str, str]:
+    """The units other processes are running in the results tree now: key -> holder."""
+    try:
+        import fcntl
+    except ImportError:
+        return {}
+    held: dict[str, str] = {}
+    base = root / ".locks"
+    for path in sorted(base.rglob("*.lock")) if base.is_dir() else []:
+        with contextlib.suppress(OSError), open(path, "a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                key = str(path.relative_to(base))[: -len(".lock")]
+                held[key] = fh.read().strip() or "unknown"
+            else:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+    return held
 
 
 def execute_unit(unit: Unit, root: str) -> Outcome:

@@ -465,7 +465,11 @@ def run_experiment(
     """
     from tqdm.auto import tqdm
 
-    from codesign.experiments.backends import check_backend, make_backend
+    from codesign.experiments.backends import (
+        check_backend,
+        held_unit_locks,
+        make_backend,
+    )
 
     check_backend(backend, max_workers, ray_address)
     plan = plan_experiment(
@@ -474,6 +478,17 @@ def run_experiment(
     config = plan.config
     root_path = Path(root).resolve()
     root_path.mkdir(parents=True, exist_ok=True)
+    if held := held_unit_locks(root_path):
+        # Not an error (its units are refused one by one), but almost never wanted on
+        # one machine: two runners share its cores, and with torch threads each runs
+        # many times slower than alone.
+        log.warning(
+            "another runner is working in %s (%d units, e.g. %s: %s); runners side by "
+            "side on one machine share its cores",
+            root_path,
+            len(held),
+            *next(iter(held.items())),
+        )
     report = ExperimentReport(
         kind=config.kind,
         preset=config.preset,

@@ -181,3 +181,20 @@ def test_a_unit_another_runner_holds_is_not_run_twice(tmp_path: Path) -> None:
     results = schedule([FakeUnit("a"), FakeUnit("b")], tmp_path, LocalBackend(1))
     assert results["a"].status == "ran" and results["b"].status == "skipped"
     assert "pid" in path.read_text()  # the runner that ran it signed the lock
+
+
+def test_units_held_by_another_runner_are_listed(tmp_path: Path) -> None:
+    import fcntl
+
+    from codesign.experiments.backends import held_unit_locks, unit_lock
+
+    assert held_unit_locks(tmp_path) == {}
+    with unit_lock(tmp_path, "fig5/VPush/rob1-pert1/seed0"):
+        (tmp_path / ".locks/free.lock").write_text("pid 1 on gone\n")  # released
+        held = held_unit_locks(tmp_path)
+    assert held == {
+        "fig5/VPush/rob1-pert1/seed0": f"pid {os.getpid()} on {os.uname().nodename}"
+    }
+    assert held_unit_locks(tmp_path) == {}
+    with open(tmp_path / ".locks/free.lock") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)  # nobody kept it
