@@ -69,6 +69,25 @@ def unit_lock_path(root: Path, key: str) -> Path:
     return root / ".locks" / f"{key}.lock"
 
 
+def _try_lock(fh: Any) -> str | None:
+    """Take ``fh``'s exclusive flock; None if taken, else the holder it names.
+
+    Retries for ~0.2 s: :func:`held_unit_locks` probes by taking a lock for an instant,
+    and a unit starting in that instant must not be refused.
+    """
+    import fcntl
+
+    for attempt in range(5):
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return None
+        except BlockingIOError:
+            if attempt < 4:
+                time.sleep(0.05)
+    fh.seek(0)
+    return fh.read().strip() or "unknown"
+
+
 @contextlib.contextmanager
 def unit_lock(root: Path, key: str) -> Iterator[None]:
     """Hold the unit's exclusive lock while the block runs.
@@ -84,15 +103,11 @@ def unit_lock(root: Path, key: str) -> Iterator[None]:
     path = unit_lock_path(root, key)
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "a+") as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            fh.seek(0)
-            holder = fh.read().strip() or "unknown"
+        if (holder := _try_lock(fh)) is not None:
             raise UnitBusyError(
                 f"unit {key} is being run by another process ({holder}; lock {path}): "
                 "run one runner per results tree at a time, or wait for it and rerun"
-            ) from None
+            )
         fh.seek(0)
         fh.truncate()
         fh.write(f"pid {os.getpid()} on {os.uname().nodename}\n")
@@ -113,12 +128,8 @@ def held_unit_locks(root: Path) -> dict[str, str]:
     base = root / ".locks"
     for path in sorted(base.rglob("*.lock")) if base.is_dir() else []:
         with contextlib.suppress(OSError), open(path, "a+") as fh:
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                fh.seek(0)
-                key = str(path.relative_to(base))[: -len(".lock")]
-                held[key] = fh.read().strip() or "unknown"
+            if (holder := _try_lock(fh)) is not None:
+                held[str(path.relative_to(base))[: -len(".lock")]] = holder
             else:
                 fcntl.flock(fh, fcntl.LOCK_UN)
     return held
