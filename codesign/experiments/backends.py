@@ -42,6 +42,11 @@ from typing import Any, Protocol
 
 from codesign.experiments.units import Unit
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: units run without locks (best effort)
+    fcntl = None  # type: ignore[assignment]
+
 __all__ = [
     "BACKENDS",
     "Backend",
@@ -75,8 +80,6 @@ def _try_lock(fh: Any) -> str | None:
     Retries for ~0.2 s: :func:`held_unit_locks` probes by taking a lock for an instant,
     and a unit starting in that instant must not be refused.
     """
-    import fcntl
-
     for attempt in range(5):
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -95,9 +98,7 @@ def unit_lock(root: Path, key: str) -> Iterator[None]:
     Raises:
         UnitBusyError: another process holds it.
     """
-    try:
-        import fcntl
-    except ImportError:  # not POSIX: no locking (best effort)
+    if fcntl is None:
         yield
         return
     path = unit_lock_path(root, key)
@@ -120,9 +121,7 @@ def unit_lock(root: Path, key: str) -> Iterator[None]:
 
 def held_unit_locks(root: Path) -> dict[str, str]:
     """The units other processes are running in the results tree now: key -> holder."""
-    try:
-        import fcntl
-    except ImportError:
+    if fcntl is None:
         return {}
     held: dict[str, str] = {}
     base = root / ".locks"
