@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any, ClassVar, NamedTuple, Protocol
 
 import gymnasium as gym
@@ -98,6 +99,12 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         "render_modes": ["rgb_array"],
         "render_fps": 30,
     }
+    #: Constructor arguments that switch off a costly q_rob computation, for callers
+    #: that never read it (a w_rob = 0 training, a success-only evaluation). With them
+    #: every trajectory, observation and reward is unchanged (q_rob never feeds the
+    #: dynamics), and ``info["robustness"]`` and ``reward_rob`` read 0. Empty where
+    #: q_rob is cheap or steers the episode; see each environment's docs.
+    robustness_off_kwargs: ClassVar[Mapping[str, Any]] = MappingProxyType({})
 
     design_space: ClassVar[DesignSpace]
     task_space: ClassVar[TaskSpace]

@@ -10,7 +10,8 @@ from __future__ import annotations
 import contextlib
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from types import MappingProxyType
 from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
@@ -692,7 +693,14 @@ class Scoop(CodesignEnv):
     ``restoreState`` round trip in the main world changed the later trajectory through
     its contact caches). The disturbances come from a generator seeded from
     ``np_random`` at reset, so the main random stream is untouched. Measured cost
-    (this machine): see ``benchmarks/env_steps_scoop.py``.
+    (this machine): see ``benchmarks/env_steps_scoop.py``. With a trained policy the
+    estimates are most of a rollout's cost: 32 rollouts of the Fig. 5 ``rob0-pert1``
+    seed-0 policy (1124 steps, every one a success) took 5.7-5.8 ms of CPU per step
+    with them and 2.1 ms without. ``estimate_robustness=False``
+    (:attr:`robustness_off_kwargs`) switches them off for runs that never read q_rob
+    (a w_rob = 0 training, a success-only evaluation): the trajectories are the same
+    (the estimates never touch the main world or ``np_random``), and
+    ``info["robustness"]`` and ``reward_rob`` read 0.
 
     ## Disturbance
 
@@ -753,6 +761,7 @@ class Scoop(CodesignEnv):
     | robustness_sigma    | 9.81    | σ_em in m/s² (1 g) per closing-plane axis      |
     | robustness_horizon  | 8       | T_max in control steps (0.4 s)                 |
     | robustness_every    | 10      | held control steps between estimates (2 Hz)    |
+    | estimate_robustness | True    | False: no estimates, q_rob and reward_rob 0    |
     | render_mode         | None    | ``"rgb_array"``: a 320 x 240 TinyRenderer view |
 
     ## Version History
@@ -774,6 +783,9 @@ class Scoop(CodesignEnv):
     state_dim: ClassVar[int] = 32
     action_dim: ClassVar[int] = 4
     default_disturbance_sigma: ClassVar[float] = 0.1
+    robustness_off_kwargs: ClassVar[Mapping[str, Any]] = MappingProxyType(
+        {"estimate_robustness": False}
+    )
     metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
         "render_modes": ["rgb_array"],
         "render_fps": 20,
@@ -790,6 +802,7 @@ class Scoop(CodesignEnv):
         robustness_sigma: float = GRAVITY,
         robustness_horizon: int = 8,
         robustness_every: int = 10,
+        estimate_robustness: bool = True,
         render_mode: str | None = None,
     ) -> None:
         super().__init__(
@@ -819,6 +832,12 @@ class Scoop(CodesignEnv):
         self.robustness_sigma = float(robustness_sigma)
         self.robustness_horizon = int(robustness_horizon)
         self.robustness_every = int(robustness_every)
+        if not isinstance(estimate_robustness, bool | np.bool_):
+            raise ValueError(
+                "estimate_robustness must be True or False, got "
+                f"{estimate_robustness!r}"
+            )
+        self.estimate_robustness = bool(estimate_robustness)
         self._client: BulletClient | None = None
         self._episode: dict[str, Any] | None = None
         self._connect()
@@ -983,7 +1002,7 @@ class Scoop(CodesignEnv):
         # Robustness: sampled while held, kept between samples, 0 when not held.
         if not self._held_now:
             self._q_em, self._since_estimate = 0.0, 0
-        elif estimate:
+        elif estimate and self.estimate_robustness:
             if self._since_estimate == 0:
                 self._q_em = self.energy_margin().score
             self._since_estimate = (self._since_estimate + 1) % self.robustness_every

@@ -174,6 +174,13 @@ def _check_per_env(name: str, mapping: dict[str, Any], envs: tuple[str, ...]) ->
         )
 
 
+#: PPOConfig fields both presets set for every training unit. Fig. 5 plots success
+#: only, so the w_rob = 0 variants skip q_rob where the env can (Scoop: its
+#: energy-margin estimates; the parameters trained are the same, and the field is
+#: result-neutral, so units trained before it are still complete).
+_TRAIN_OVERRIDES: dict[str, Any] = {"log_robustness": False}
+
+
 @dataclass(frozen=True)
 class TrainingSettings:
     """Budgets of the Fig. 5 training units (one PPO run per env, variant and seed).
@@ -532,7 +539,9 @@ def experiment_config(
         seeds = (0, 1) if preset == "smoke" else (0, 1, 2, 3, 4)
     known = [e for e in env_ids if e in FIG6_SIGMAS]
     if preset == "smoke":
-        training = TrainingSettings(ppo_preset="smoke")
+        training = TrainingSettings(
+            ppo_preset="smoke", overrides=dict(_TRAIN_OVERRIDES)
+        )
         sweep = SweepSettings(sigmas=_smoke_sigmas(tuple(known)), rollouts_per_point=3)
         design = DesignSettings(
             iterations=dict.fromkeys(env_ids, 6),
@@ -540,7 +549,11 @@ def experiment_config(
             test_rollouts=dict.fromkeys(env_ids, 2),
         )
     else:
-        training = TrainingSettings(ppo_preset="paper", total_frames=dict(FIG5_FRAMES))
+        training = TrainingSettings(
+            ppo_preset="paper",
+            total_frames=dict(FIG5_FRAMES),
+            overrides=dict(_TRAIN_OVERRIDES),
+        )
         sweep = SweepSettings(sigmas=dict(FIG6_SIGMAS), rollouts_per_point=50)
         design = DesignSettings.paper(tuple(known))
     return ExperimentConfig(

@@ -96,6 +96,13 @@ class PPOConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Further keyword arguments for the environment constructor."""
 
+    log_robustness: bool = True
+    """Compute q_rob for the log's ``robustness`` column when w_rob = 0 (the reward
+    does not use it then). ``False`` passes the env's ``robustness_off_kwargs`` in
+    that case (Scoop: no energy-margin estimates, about 2.8x cheaper steps once the
+    policy holds the cube), trains the same parameters and logs ``robustness`` as NaN.
+    No effect when w_rob > 0."""
+
     def __post_init__(self) -> None:
         positive = (
             "total_frames",
@@ -136,6 +143,10 @@ class PPOConfig:
         for name in ("entropy_coeff", "critic_coeff"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not isinstance(self.log_robustness, bool):
+            raise ValueError(
+                f"log_robustness must be True or False, got {self.log_robustness!r}"
+            )
         if self.w_rob is not None and not (
             math.isfinite(self.w_rob) and self.w_rob >= 0
         ):
@@ -167,12 +178,24 @@ class PPOConfig:
             kwargs["w_rob"] = self.w_rob
         if self.disturbance_sigma is not None:
             kwargs["disturbance_sigma"] = self.disturbance_sigma
+        if self.skips_robustness:
+            from codesign.envs import env_class
+
+            kwargs.update(env_class(self.env_id).robustness_off_kwargs)
         return kwargs
 
-    #: Fields that change how fast training runs but not what it computes (a test
-    #: checks that 1 and 2 env workers train to identical parameters); a run may be
-    #: resumed with other values of these.
-    RESULT_NEUTRAL: ClassVar[frozenset[str]] = frozenset({"n_workers"})
+    @property
+    def skips_robustness(self) -> bool:
+        """Whether q_rob goes uncomputed: w_rob = 0 and ``log_robustness`` is off."""
+        return self.w_rob == 0 and not self.log_robustness
+
+    #: Fields that change how fast training runs but not what it computes (tests
+    #: check that 1 and 2 env workers, and ``log_robustness`` on and off at w_rob = 0,
+    #: train to identical parameters; the latter changes the log's ``robustness``
+    #: column only); a run may be resumed with other values of these.
+    RESULT_NEUTRAL: ClassVar[frozenset[str]] = frozenset(
+        {"n_workers", "log_robustness"}
+    )
 
     def result_fields(self) -> dict[str, Any]:
         """:meth:`to_dict` without the :attr:`RESULT_NEUTRAL` fields."""

@@ -124,7 +124,7 @@ def _normaliser_stats(
 
 
 def _episode_summary(
-    episodes: list[EpisodeStats], recent: list[bool]
+    episodes: list[EpisodeStats], recent: list[bool], robustness: bool = True
 ) -> dict[str, float]:
     recent.extend(e.success for e in episodes)
     del recent[:-100]
@@ -144,7 +144,9 @@ def _episode_summary(
         "success_rate_100": float(np.mean(recent)),
         "episode_return": float(np.mean([e.ret for e in episodes])),
         "episode_length": float(np.mean([e.length for e in episodes])),
-        "robustness": float(np.mean([e.robustness for e in episodes])),
+        "robustness": (
+            float(np.mean([e.robustness for e in episodes])) if robustness else nan
+        ),
     }
 
 
@@ -395,7 +397,11 @@ def _train(
                 "frames": frames,
                 "wall_time": round(wall, 3),
                 "fps": round(data.numel() / max(1e-9, time.perf_counter() - t_prev), 1),
-                **_episode_summary(base_env.pop_episode_log(), recent),
+                **_episode_summary(
+                    base_env.pop_episode_log(),
+                    recent,
+                    robustness=not config.skips_robustness,
+                ),
                 **{k: v / n_updates for k, v in sums.items()},
                 "explained_variance": expl_var,
                 "lr": lr,

@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import codesign  # noqa: F401  (registers the environments)
-from codesign.envs import ENV_IDS
+from codesign.envs import ENV_IDS, env_class
 from codesign.envs.base import CodesignEnv
 
 REWARD_KEYS = ("reward_int", "reward_suc", "reward_rob")
@@ -188,6 +188,23 @@ def test_w_rob_zero_removes_the_term(env_id: str) -> None:
         if terminated or truncated:
             env.reset()
     env.close()
+
+
+def test_robustness_off_kwargs_keep_the_trajectory(env_id: str) -> None:
+    """The q_rob switch (where an env has one) changes q_rob and reward_rob only."""
+    off = dict(env_class(env_id).robustness_off_kwargs)
+    a, b = make(env_id, w_rob=0.0), make(env_id, w_rob=0.0, **off)
+    ta, tb = rollout(a, 5, 150), rollout(b, 5, 150)
+    strip = ("robustness", "reward_rob")
+    for trace in (ta, tb):
+        for _, _, info in trace:
+            for k in strip if info is not None else ():
+                info.pop(k)
+    assert same_trace(ta, tb)
+    if off:
+        assert all(i["robustness"] == 0.0 for *_, i in rollout(b, 6, 50) if i)
+    a.close()
+    b.close()
 
 
 def test_rgb_array_render(env_id: str) -> None:

@@ -231,6 +231,46 @@ def test_robustness_reward_telescopes() -> None:
     env.close()
 
 
+def test_switching_estimates_off_changes_nothing_but_q_rob() -> None:
+    # Disturbed, estimating often: the episodes with and without estimates must still
+    # be step for step the same (the switch that w_rob = 0 trainings use).
+    kwargs = {"disturbance_sigma": 0.1, "robustness_every": 3, "robustness_samples": 2}
+    on, off = make(**kwargs), make(**kwargs, **Scoop.robustness_off_kwargs)
+    assert off.estimate_robustness is False
+    for seed in range(3):
+        obs = [e.reset(seed=seed)[0] for e in (on, off)]
+        np.testing.assert_array_equal(*obs)
+        ctrl_on, ctrl_off = on.scripted_controller(), off.scripted_controller()
+        ctrl_on.reset(on)
+        ctrl_off.reset(off)
+        q_on = []
+        for _ in range(200):
+            a_on, a_off = ctrl_on.act(on), ctrl_off.act(off)
+            np.testing.assert_array_equal(a_on, a_off)
+            o1, r1, t1, tr1, i1 = on.step(a_on)
+            o2, r2, t2, tr2, i2 = off.step(a_off)
+            np.testing.assert_array_equal(o1, o2)
+            assert (t1, tr1, i1["is_success"]) == (t2, tr2, i2["is_success"])
+            assert r1 - on.w_rob * i1["reward_rob"] == pytest.approx(r2, abs=1e-12)
+            assert i2["robustness"] == 0.0 and i2["reward_rob"] == 0.0
+            q_on.append(i1["robustness"])
+            if t1:
+                break
+        assert on.np_random.bit_generator.state == off.np_random.bit_generator.state
+    assert max(q_on) > 0.0  # the first env did estimate while holding
+    # At w_rob = 0 the rewards are equal bit for bit.
+    on0, off0 = make(w_rob=0.0), make(w_rob=0.0, estimate_robustness=False)
+    for e in (on0, off0):
+        e.reset(seed=4)
+    ctrl = on0.scripted_controller()
+    ctrl.reset(on0)
+    for _ in range(60):
+        a = ctrl.act(on0)
+        assert on0.step(a)[1] == off0.step(a)[1]
+    for e in (on, off, on0, off0):
+        e.close()
+
+
 def test_pickled_copy_continues_identically_while_holding() -> None:
     env = make(robustness_every=3, robustness_samples=2)
     ctrl = env.scripted_controller()
@@ -323,6 +363,7 @@ def test_bad_robustness_arguments() -> None:
         {"robustness_sigma": -1.0},
         {"robustness_horizon": 0},
         {"robustness_every": 0},
+        {"estimate_robustness": "no"},
     ):
         with pytest.raises(ValueError):
             Scoop(**kwargs)

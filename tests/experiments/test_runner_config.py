@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import pytest
 
 from codesign.experiments import (
@@ -15,6 +18,7 @@ from codesign.experiments import (
     plan_experiment,
 )
 from codesign.experiments.design import PAPER_SETTINGS
+from codesign.experiments.units import UnitConfigError
 
 
 @pytest.mark.parametrize(
@@ -128,3 +132,34 @@ def test_training_units_reserve_a_core_per_torch_thread() -> None:
         assert u.cpus == max(u.ppo.n_workers, u.ppo.torch_threads) >= 2
     sweep = next(u for u in plan_experiment("fig6", "paper").units if u.cpus == 1)
     assert isinstance(sweep, SweepUnit)
+
+
+def test_w_rob_0_trainings_skip_q_rob_and_earlier_units_stay_complete(
+    tmp_path: Path,
+) -> None:
+    """Fig. 5 plots success only: w_rob = 0 units skip Scoop's estimates, compatibly."""
+    for preset in ("smoke", "paper"):
+        for u in plan_experiment("fig5", preset).units:
+            assert isinstance(u, TrainUnit)
+            assert u.ppo.skips_robustness == (u.variant.startswith("rob0"))
+            kwargs = u.ppo.env_constructor_kwargs
+            skip = u.env_id == "codesign/Scoop-v0" and u.variant.startswith("rob0")
+            assert kwargs.get("estimate_robustness", True) is not skip
+    # A unit trained before the switch existed (its stored config lacks the field,
+    # i.e. computed q_rob) is still complete, not a config conflict.
+    unit = next(
+        u
+        for u in plan_experiment("fig5", "paper").units
+        if u.key == "fig5/Scoop/rob0-pert1/seed0"
+    )
+    old = unit.describe()
+    del old["ppo"]["log_robustness"]
+    folder = tmp_path / unit.key
+    folder.mkdir(parents=True)
+    (folder / "unit.json").write_text(json.dumps({"unit": old, "complete": True}))
+    (folder / "policy.pt").write_bytes(b"")
+    assert unit.state(tmp_path) == "complete"
+    old["ppo"]["lr"] = 1e-3  # a field that does change results still conflicts
+    (folder / "unit.json").write_text(json.dumps({"unit": old, "complete": True}))
+    with pytest.raises(UnitConfigError, match=r"ppo\.lr"):
+        unit.state(tmp_path)

@@ -232,3 +232,42 @@ def test_two_env_workers_train_identically(
     train(smoke_config(n_workers=2), tmp_path / "w2", progress=False)
     pa, pb = _params(smoke_run / "policy.pt"), _params(tmp_path / "w2" / "policy.pt")
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
+
+
+def test_skipping_unused_robustness_trains_identically(tmp_path: Path) -> None:
+    """At w_rob = 0, ``log_robustness=False`` skips q_rob: same policy, NaN column."""
+    from codesign.policy import preset
+
+    # 256 steps per env: each finishes an episode (200 steps at the latest).
+    small = {"n_envs": 2, "frames_per_env": 64, "total_frames": 512}
+    small |= {"norm_init_frames": 64, "minibatch_size": 32, "torch_threads": 1}
+    on = preset("codesign/Scoop-v0", "smoke", w_rob=0.0, **small)
+    off = on.replace(log_robustness=False)
+    assert off.skips_robustness and not on.skips_robustness
+    assert off.env_constructor_kwargs["estimate_robustness"] is False
+    assert "estimate_robustness" not in on.env_constructor_kwargs
+    # With the reward using q_rob, the switch does nothing.
+    rewarded = preset("codesign/Scoop-v0", "smoke", log_robustness=False, **small)
+    assert not rewarded.skips_robustness
+    assert "estimate_robustness" not in rewarded.env_constructor_kwargs
+    # Envs without a costly q_rob have no switch: nothing is passed.
+    vpush = preset("codesign/VPush-v0", "smoke", w_rob=0.0, log_robustness=False)
+    assert vpush.env_constructor_kwargs == {"w_rob": 0.0}
+    assert on.result_fields() == off.result_fields()  # a run resumes across it
+    with pytest.raises(ValueError, match="log_robustness"):
+        on.replace(log_robustness=0)
+    train(on, tmp_path / "on", progress=False)
+    train(off, tmp_path / "off", progress=False)
+    pa, pb = (
+        _params(tmp_path / "on" / "policy.pt"),
+        _params(tmp_path / "off" / "policy.pt"),
+    )
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    with (tmp_path / "off" / "progress.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    with (tmp_path / "on" / "progress.csv").open() as fh:
+        rows_on = list(csv.DictReader(fh))
+    assert [r["episodes"] for r in rows] == [r["episodes"] for r in rows_on]
+    logged = [r["robustness"] for r in rows if int(r["episodes"]) > 0]
+    assert logged and all(x == "nan" for x in logged)
+    assert all(r["robustness"] != "nan" for r in rows_on if int(r["episodes"]) > 0)
