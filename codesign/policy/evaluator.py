@@ -22,6 +22,13 @@ while the disturbance σ_ε keeps the rollouts random. ``deterministic=False`` s
 ``loc + scale·ε`` from a per-rollout generator, so results stay reproducible however the
 rollouts are batched.
 
+q_rob can cost more than the rest of a rollout (Scoop's energy-margin estimates: about
+2.8x the CPU per step of a trained policy's rollouts). With ``w = 1`` the score does not
+read it, and ``robustness=False`` skips it (the env's ``robustness_off_kwargs``): the
+same successes and scores, with q_rob and each rollout's robustness NaN (and returns
+without the robustness reward term). :func:`~codesign.experiments.optimize_design`
+does this for ``w = 1``.
+
 Every rollout is counted: :attr:`PolicyEvaluator.rollouts` for ``evaluate`` (the
 currency in which optimisers are compared) and :attr:`PolicyEvaluator.test_rollouts`
 for :meth:`PolicyEvaluator.test_success`.
@@ -39,6 +46,7 @@ import gymnasium as gym
 import numpy as np
 
 import codesign.envs  # noqa: F401  (registers the environments)
+from codesign.envs import env_class
 from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
@@ -55,7 +63,8 @@ class Rollout:
 
     Attributes:
         success: ``info["is_success"]`` at the last step.
-        robustness: Mean step robustness over the engaged steps (0 if never engaged).
+        robustness: Mean step robustness over the engaged steps (0 if never engaged;
+            NaN if the evaluator does not compute it).
         ret: Undiscounted return.
         length: Steps.
     """
@@ -77,7 +86,7 @@ class PairScore:
         score_se: Standard error of ``score`` (over the rollouts).
         q_suc: Success rate.
         q_suc_se: Its standard error.
-        q_rob: Mean robustness.
+        q_rob: Mean robustness (NaN if the evaluator does not compute it).
         q_rob_se: Its standard error.
         n_rollouts: Rollouts behind these numbers.
     """
@@ -118,6 +127,9 @@ class PolicyEvaluator:
         deterministic: Mean actions (default) or sampled actions.
         n_envs: Environments stepped in lockstep (one batched policy call per step).
         env_kwargs: Further env constructor arguments.
+        robustness: Compute q_rob. ``False`` (only with ``w = 1``, where S_w does not
+            read it) passes the env's ``robustness_off_kwargs``: same successes and
+            scores, q_rob NaN.
     """
 
     def __init__(
@@ -132,6 +144,7 @@ class PolicyEvaluator:
         deterministic: bool = True,
         n_envs: int = 32,
         env_kwargs: dict[str, Any] | None = None,
+        robustness: bool = True,
     ) -> None:
         if not isinstance(policy, UniversalPolicy):
             policy = UniversalPolicy.load(policy, env_id=env_id)
@@ -153,6 +166,12 @@ class PolicyEvaluator:
             raise ValueError(f"sigma must be >= 0, got {sigma!r}")
         if n_envs < 1:
             raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+        if not isinstance(robustness, bool):
+            raise ValueError(f"robustness must be True or False, got {robustness!r}")
+        if not robustness and w != 1:
+            raise ValueError(
+                f"robustness=False needs w = 1 (S_w reads q_rob when w < 1), got w={w}"
+            )
         self.policy = policy
         self.n_rollouts = n_rollouts
         self.w = float(w)
@@ -161,6 +180,9 @@ class PolicyEvaluator:
         self.env_kwargs = dict(env_kwargs or {})
         if sigma is not None:
             self.env_kwargs["disturbance_sigma"] = float(sigma)
+        self.robustness = robustness
+        if not robustness:
+            self.env_kwargs.update(env_class(self.env_id).robustness_off_kwargs)
         self.n_envs = int(n_envs)
         self._envs: list[gym.Env] = []
         probe = gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
@@ -268,9 +290,10 @@ class PolicyEvaluator:
                     acc[i, 2] += q
                     acc[i, 3] += 1
                 if term or trunc:
+                    rob = float(acc[i, 2] / acc[i, 3]) if acc[i, 3] else 0.0
                     results[slot_job[i]] = Rollout(
                         success=bool(info["is_success"]),
-                        robustness=float(acc[i, 2] / acc[i, 3]) if acc[i, 3] else 0.0,
+                        robustness=rob if self.robustness else math.nan,
                         ret=float(acc[i, 0]),
                         length=int(acc[i, 1]),
                     )
@@ -296,7 +319,8 @@ class PolicyEvaluator:
     def _score(self, d: np.ndarray, h: int | float, chunk: list[Rollout]) -> PairScore:
         suc = np.array([r.success for r in chunk], dtype=float)
         rob = np.array([r.robustness for r in chunk], dtype=float)
-        s = self.w * suc + (1.0 - self.w) * rob
+        # w = 1 reads success only (q_rob may be NaN, uncomputed): S_w = q_suc exactly.
+        s = suc if self.w == 1.0 else self.w * suc + (1.0 - self.w) * rob
         return PairScore(
             design=d.copy(),
             task=h,

@@ -55,6 +55,28 @@ def test_w_one_is_the_success_rate(policy: UniversalPolicy) -> None:
     ev.close()
 
 
+def test_success_only_scores_without_robustness_are_the_same() -> None:
+    """w = 1 with ``robustness=False``: Scoop skips its estimates, scores unchanged."""
+    scoop = UniversalPolicy.pretrained("codesign/Scoop-v0")  # it lifts the cube
+    jobs = [([0.045, 20.0], 0.015), ([0.06, 5.0], 0.012)]
+    on = PolicyEvaluator(scoop, n_rollouts=3, w=1.0, seed=2, n_envs=3)
+    off = PolicyEvaluator(
+        scoop, n_rollouts=3, w=1.0, seed=2, n_envs=3, robustness=False
+    )
+    assert off.env_kwargs["estimate_robustness"] is False
+    a, b = on.evaluate(jobs), off.evaluate(jobs)
+    assert [(s.score, s.score_se, s.q_suc) for s in a] == [
+        (s.score, s.score_se, s.q_suc) for s in b
+    ]
+    assert max(s.q_suc for s in a) > 0 and max(s.q_rob for s in a) > 0
+    assert all(math.isnan(s.q_rob) for s in b)
+    assert on.test_success(jobs[0][0], n=3) == off.test_success(jobs[0][0], n=3)
+    with pytest.raises(ValueError, match="w = 1"):
+        PolicyEvaluator(scoop, w=0.5, robustness=False)
+    for ev in (on, off):
+        ev.close()
+
+
 def test_stochastic_actions_reproducible_across_batching(
     policy: UniversalPolicy,
 ) -> None:
