@@ -16,6 +16,11 @@ registered 200 steps; resets are timed separately, not inside the step rates):
   and the same with estimates switched off (``robustness_every`` beyond the episode);
 * ``reset_same_design_ms`` / ``reset_new_design_ms``: a reset (``resetSimulation`` and
   the scene rebuilt) with a cached / a new tip shape;
+* ``policy_ms_per_step`` / ``policy_no_em_ms_per_step``: rollouts of the shipped Scoop
+  policy (which lifts the cube, so estimates run at their default rate) through
+  :class:`~codesign.policy.PolicyEvaluator`, with q_rob and with ``robustness=False``
+  (the env's ``robustness_off_kwargs``, as w_rob = 0 trainings and w = 1 scoring use);
+  policy calls included, same rollouts (asserted);
 * ``energy_margin_K*_ms``: one estimate from a cube held in a closed scoop, for
   K = 1, 4, 16 (default σ_em and T_max; the shadow world's rebuild is included), and
   the mean escape time it saw (samples that escape early are cheaper).
@@ -123,6 +128,42 @@ def _reset_costs(n: int, seed: int) -> dict[str, float]:
     }
 
 
+def _policy_costs(n_rollouts: int, seed: int) -> dict[str, float]:
+    """CPU ms per step of a trained policy's rollouts, with and without q_rob."""
+    import torch
+
+    from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    policy = UniversalPolicy.pretrained(ENV_ID)
+    rng = np.random.default_rng(seed)
+    jobs = [
+        (Scoop.design_space.sample(rng), float(rng.uniform(0.01, 0.02)), i)
+        for i in range(n_rollouts)
+    ]
+    out: dict[str, float] = {}
+    lengths = {}
+    for name, robustness in (("policy", True), ("policy_no_em", False)):
+        ev = PolicyEvaluator(policy, n_envs=8, robustness=robustness)
+        ev.run(jobs[:8])  # warm-up: envs built, torch initialised
+        t0 = time.process_time()
+        rollouts = ev.run(jobs)
+        elapsed = time.process_time() - t0
+        ev.close()
+        lengths[name] = [(r.length, r.success) for r in rollouts]
+        steps = sum(r.length for r in rollouts)
+        out[f"{name}_ms_per_step"] = elapsed / steps * 1e3
+        out[f"{name}_success"] = float(np.mean([r.success for r in rollouts]))
+    torch.set_num_threads(threads)
+    if lengths["policy"] != lengths["policy_no_em"]:
+        raise RuntimeError("the rollouts without q_rob differ from those with it")
+    out["policy_over_no_em"] = (
+        out["policy_ms_per_step"] / out["policy_no_em_ms_per_step"]
+    )
+    return out
+
+
 def held_in_closed_scoop(design: tuple[float, float] = (0.04, 30.0)) -> Scoop:
     """A Scoop whose cube (1.5 cm) rests in a closed scoop, the hand 15 cm up."""
     env = Scoop(disturbance_sigma=0.0)
@@ -211,6 +252,7 @@ def run(
     )
     out.update(_reset_costs(20, seed))
     out.update(_energy_margin_costs((1, 4, 16), repeats))
+    out.update(_policy_costs(32, seed))
     probe = Scoop()
     out.update(
         n_steps=n_steps,
