@@ -45,8 +45,7 @@ from typing import Any, cast
 import gymnasium as gym
 import numpy as np
 
-import codesign.envs  # noqa: F401  (registers the environments)
-from codesign.envs import env_class
+from codesign.envs import env_class  # (importing codesign.envs registers the envs)
 from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
