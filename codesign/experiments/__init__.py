@@ -69,6 +69,7 @@ if TYPE_CHECKING:
     )
     from codesign.experiments.units import (
         DesignUnit,
+        RetestUnit,
         SweepUnit,
         TrainUnit,
         Unit,
@@ -93,6 +94,7 @@ _LAZY: dict[str, str] = {
     "PAPER_TABLE1": "codesign.experiments.paper",
     "PaperSettings": "codesign.experiments.design",
     "PolicyDesignProblem": "codesign.experiments.design",
+    "RetestUnit": "codesign.experiments.units",
     "SweepSettings": "codesign.experiments.config",
     "SweepUnit": "codesign.experiments.units",
     "TABLE1_ROWS": "codesign.experiments.config",
@@ -159,6 +161,7 @@ __all__ = [
     "ExperimentReport",
     "PaperSettings",
     "PolicyDesignProblem",
+    "RetestUnit",
     "SweepSettings",
     "SweepUnit",
     "TrainUnit",

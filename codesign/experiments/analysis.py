@@ -86,6 +86,7 @@ __all__ = [
     "n_roll_summary",
     "q_e5",
     "q_s5",
+    "retest_seeds",
     "run_metrics",
     "table1",
     "table1_seeds",
@@ -513,19 +514,92 @@ def load_table1_runs(
     return out
 
 
+def retest_seeds(
+    root: str | Path, *, envs: Iterable[str] | None = None
+) -> pd.DataFrame:
+    """Per-seed Q_s5 and Q_e5 from the low-noise retests under ``<root>/retest``.
+
+    A retest (:class:`~codesign.experiments.units.RetestUnit`) tests the d_i* of a
+    Table I run over its first and last five iterations with ``n`` rollouts each
+    (paper preset 400) instead of the protocol's 25.
+
+    Returns:
+        Columns ``env``, ``row``, ``seed``, ``complete``, ``n`` (rollouts a design),
+        ``n_designs`` (distinct designs tested), ``q_s5``, ``q_e5`` (retested; NaN
+        while partial) and ``q_s5_protocol``, ``q_e5_protocol`` (the same
+        iterations' test successes from the run's 25 rollouts).
+    """
+    root = Path(root)
+    out = []
+    for env in _envs(root, "retest", envs):
+        base = root / "retest" / env
+        for row in _cells(base, [r.name for r in PAPER_ROWS]):
+            for path in sorted((base / row).glob("seed*.json")):
+                seed = _seed_of(path.stem)
+                data = _read_json(path)
+                if seed is None or data is None:
+                    continue
+                its = data.get("iterations", [])
+                k = int(data.get("unit", {}).get("k", FIRST_LAST_K))
+                t = max((r["iteration"] for r in its), default=-1) + 1
+                first = [r["test_success_protocol"] for r in its if r["iteration"] < k]
+                last = [
+                    r["test_success_protocol"] for r in its if r["iteration"] >= t - k
+                ]
+                done = bool(data.get("complete"))
+                out.append(
+                    dict(
+                        env=env,
+                        row=row,
+                        seed=seed,
+                        complete=done,
+                        n=data.get("unit", {}).get("n"),
+                        n_designs=len(data.get("designs", [])),
+                        q_s5=float(data["q_s5"]) if done else math.nan,
+                        q_e5=float(data["q_e5"]) if done else math.nan,
+                        q_s5_protocol=float(np.mean(first)) if first else math.nan,
+                        q_e5_protocol=float(np.mean(last)) if last else math.nan,
+                    )
+                )
+    cols = ["env", "row", "seed", "complete", "n", "n_designs", "q_s5", "q_e5"]
+    return pd.DataFrame(out, columns=[*cols, "q_s5_protocol", "q_e5_protocol"])
+
+
 def table1_seeds(
     root: str | Path,
     *,
     envs: Iterable[str] | None = None,
     tol: float = N_ROLL_TOLERANCE,
+    test: str = "protocol",
 ) -> pd.DataFrame:
     """Per-seed Table I quantities of every run in the tree.
+
+    Args:
+        root: The results tree.
+        envs: Environments (default: every one in the tree).
+        tol: N_roll's tolerance.
+        test: ``"protocol"``: Q_s5 and Q_e5 from the runs' own test successes (25
+            rollouts a design); ``"retest"``: from their retests
+            (:func:`retest_seeds`), keeping only the runs with a complete retest
+            (N_roll and the rest still come from the run).
 
     Returns:
         Columns ``env``, ``row``, ``method``, ``seed``, ``complete``, ``iterations``,
         ``budget``, ``q_s5``, ``q_e5``, ``n_roll``, ``converged``,
         ``rollouts_total``.
     """
+    if test not in ("protocol", "retest"):
+        raise ValueError(f"test must be 'protocol' or 'retest', got {test!r}")
+    if test == "retest":
+        base = table1_seeds(root, envs=envs, tol=tol)
+        re_ = retest_seeds(root, envs=envs)
+        re_ = re_.loc[
+            re_["complete"].astype(bool), ["env", "row", "seed", "q_s5", "q_e5"]
+        ]
+        merged = base.drop(columns=["q_s5", "q_e5"]).merge(
+            re_, on=["env", "row", "seed"], how="inner"
+        )
+        return merged[base.columns].reset_index(drop=True)
     rows = []
     for (env, row), runs in load_table1_runs(root, envs=envs).items():
         spec = _ROW_BY_NAME.get(row)
@@ -588,8 +662,12 @@ def table1(
     n_resamples: int = BOOTSTRAP_RESAMPLES,
     level: float = BOOTSTRAP_LEVEL,
     seed: int = BOOTSTRAP_SEED,
+    test: str = "protocol",
 ) -> pd.DataFrame:
     """Table I: per row and env, Q_s5, Q_e5 and N̄_roll over seeds, beside the paper's.
+
+    ``test="retest"`` takes Q_s5 and Q_e5 from the low-noise retests instead of the
+    runs' 25-rollout tests, over the seeds that have one (:func:`table1_seeds`).
 
     Only complete runs count unless ``include_partial`` (then a partial run's "last
     five" are the last five it has, a provisional number). Every row of
@@ -604,7 +682,7 @@ def table1(
         ``paper_q_s5_std``, ``paper_q_e5_mean``, ``paper_q_e5_std``; ``iterations``
         (median T) and ``rollouts_total`` (median).
     """
-    per_seed = table1_seeds(root, envs=envs, tol=tol)
+    per_seed = table1_seeds(root, envs=envs, tol=tol, test=test)
     env_list = (
         [env_short(e) for e in envs]
         if envs is not None

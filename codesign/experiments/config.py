@@ -19,10 +19,14 @@ budget (:class:`TrainingSettings`, :class:`SweepSettings`, :class:`DesignSetting
   (:data:`codesign.experiments.design.PAPER_SETTINGS`: iterations, rollouts per pair,
   test rollouts and w < 1 per env; β per Table I row).
 
-The four kinds share their training units: a Fig. 6 point and a Table I run use the
+The kinds share their training units: a Fig. 6 point and a Table I run use the
 Fig. 5 policy of their environment, variant and seed, so the training budget lives in
 one place (:class:`TrainingSettings`) whatever the kind. Fig. 7 has no units of its
-own: it reads the Table I MTBO (w < 1, β = 1) runs (:data:`FIG7_ROWS`).
+own: it reads the Table I MTBO (w < 1, β = 1) runs (:data:`FIG7_ROWS`). ``"retest"``
+adds to the Table I runs a low-noise test of their d_i* over the first and the last
+five iterations (:attr:`DesignSettings.retest_rollouts` rollouts a design instead of
+the protocol's 25; paper preset 400, smoke 4): the same Q_s5 and Q_e5 with most of
+the binomial test noise taken out.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ __all__ = [
     "FIG7_ROWS",
     "KINDS",
     "PRESET_NAMES",
+    "RETEST_ROLLOUTS",
     "TABLE1_ROWS",
     "VARIANTS",
     "DesignSettings",
@@ -49,8 +54,11 @@ __all__ = [
     "short_name",
 ]
 
-KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7")
+KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7", "retest")
 PRESET_NAMES: tuple[str, ...] = ("smoke", "paper")
+#: Rollouts per design of the paper preset's retest: binomial standard error ≤ 0.025
+#: (0.018 at a success rate of 0.85) against ≤ 0.1 for the protocol's 25.
+RETEST_ROLLOUTS = 400
 
 
 @dataclass(frozen=True)
@@ -289,6 +297,8 @@ class DesignSettings:
             ``MTBOConfig`` / ``BOConfig`` / ``GAConfig``; a method not listed uses
             :func:`~codesign.experiments.design.optimize_design`'s default (for MTBO
             the count rule for λ_h).
+        retest_rollouts: Rollouts per design of the ``"retest"`` kind's low-noise
+            test of d_i* over the first and the last five iterations, per env id.
     """
 
     iterations: dict[str, int] = field(default_factory=dict)
@@ -297,9 +307,10 @@ class DesignSettings:
     method_iterations: dict[str, dict[str, int]] = field(default_factory=dict)
     method_n_rollouts: dict[str, dict[str, int]] = field(default_factory=dict)
     method_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
+    retest_rollouts: dict[str, int] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        for name in ("iterations", "n_rollouts", "test_rollouts"):
+        for name in ("iterations", "n_rollouts", "test_rollouts", "retest_rollouts"):
             mapping = dict(getattr(self, name))
             object.__setattr__(self, name, mapping)
             for env_id, value in mapping.items():
@@ -348,6 +359,7 @@ class DesignSettings:
             iterations={e: PAPER_SETTINGS[e].iterations for e in env_ids},
             n_rollouts={e: PAPER_SETTINGS[e].n_rollouts for e in env_ids},
             test_rollouts={e: PAPER_SETTINGS[e].test_rollouts for e in env_ids},
+            retest_rollouts=dict.fromkeys(env_ids, RETEST_ROLLOUTS),
             method_iterations={
                 "bo": only({"codesign/PandaUPush-v0": 30, "codesign/Scoop-v0": 30}),
                 "ga": only({"codesign/PandaUPush-v0": 25, "codesign/Scoop-v0": 20}),
@@ -385,14 +397,15 @@ class ExperimentConfig:
 
     Attributes:
         kind: ``"fig5"`` (training curves), ``"fig6"`` (success against σ_ε),
-            ``"table1"`` (design optimisation) or ``"fig7"`` (the Table I MTBO
-            w < 1, β = 1 runs).
+            ``"table1"`` (design optimisation), ``"fig7"`` (the Table I MTBO
+            w < 1, β = 1 runs) or ``"retest"`` (the Table I runs and a low-noise
+            test of their first and last five d_i*).
         preset: The preset it was built from (recorded, not interpreted).
         envs: Environment ids.
         seeds: Non-negative integer seeds; every unit's randomness derives from its
             seed.
         variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6``.
-        rows: Table I rows (:data:`TABLE1_ROWS`) for ``table1`` / ``fig7``;
+        rows: Table I rows (:data:`TABLE1_ROWS`) for ``table1`` / ``fig7`` / ``retest``;
             empty: all seven (for ``fig7``, :data:`FIG7_ROWS`).
         training: The Fig. 5 training budget (shared by every kind).
         sweep: The Fig. 6 budget.
@@ -447,9 +460,11 @@ class ExperimentConfig:
             )
         if self.kind == "fig6":
             _check_per_env("sweep.sigmas", self.sweep.sigmas, envs)
-        if self.kind in ("table1", "fig7"):
+        if self.kind in ("table1", "fig7", "retest"):
             for name in ("iterations", "n_rollouts", "test_rollouts"):
                 _check_per_env(f"design.{name}", getattr(self.design, name), envs)
+        if self.kind == "retest":
+            _check_per_env("design.retest_rollouts", self.design.retest_rollouts, envs)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (the dry-run plan prints it); per-env budgets
@@ -485,6 +500,7 @@ class ExperimentConfig:
                     m: mine(v) for m, v in self.design.method_n_rollouts.items()
                 },
                 "method_configs": dict(self.design.method_configs),
+                "retest_rollouts": mine(self.design.retest_rollouts),
             },
         }
 
@@ -510,7 +526,7 @@ def experiment_config(
     """The config of an experiment kind from a named preset.
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"`` or ``"fig7"``.
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"`` or ``"retest"``.
         preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets) or ``"paper"`` (all four
             envs, seeds 0-4, the paper's budgets; see the module docstring).
         envs: Environments (short names or ids) instead of the preset's.
@@ -547,6 +563,7 @@ def experiment_config(
             iterations=dict.fromkeys(env_ids, 6),
             n_rollouts=dict.fromkeys(env_ids, 2),
             test_rollouts=dict.fromkeys(env_ids, 2),
+            retest_rollouts=dict.fromkeys(env_ids, 4),
         )
     else:
         training = TrainingSettings(

@@ -32,6 +32,7 @@ from codesign.experiments.config import (
 )
 from codesign.experiments.units import (
     DesignUnit,
+    RetestUnit,
     SweepUnit,
     TrainUnit,
     Unit,
@@ -234,7 +235,7 @@ def plan_experiment(
     """The units of an experiment (nothing is run or written).
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, or a ready
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
         preset, envs, seeds, variants, rows: See
             :func:`~codesign.experiments.config.experiment_config`.
@@ -242,7 +243,9 @@ def plan_experiment(
     Returns:
         The plan: fig5 has training units; fig6 adds a point per σ_ε on each trained
         policy; table1 (and fig7, its MTBO w < 1, β = 1 row) has optimiser runs on the
-        ``rob1-pert1`` (w < 1) or ``rob0-pert1`` (w = 1) policy of the same seed.
+        ``rob1-pert1`` (w < 1) or ``rob0-pert1`` (w = 1) policy of the same seed;
+        retest adds, after all of table1's units, one
+        :class:`~codesign.experiments.units.RetestUnit` per optimiser run.
     """
     if isinstance(kind, ExperimentConfig):
         if any(a is not None for a in (envs, seeds, variants, rows)):
@@ -274,29 +277,41 @@ def plan_experiment(
                                 train_frames=train[tkey].ppo.total_frames,
                             )
                         )
-    elif config.kind in ("table1", "fig7"):
+    elif config.kind in ("table1", "fig7", "retest"):
         from codesign.experiments.design import PAPER_SETTINGS
 
         d = config.design
+        retests: list[Unit] = []
         for env_id in config.envs:
             for row_name in config.rows:
                 row = TABLE1_ROWS[row_name]
                 for seed in config.seeds:
                     tkey = train_key(env_id, row.variant, seed)
-                    units.append(
-                        DesignUnit(
-                            env_id=env_id,
-                            row=row_name,
-                            seed=seed,
-                            w=PAPER_SETTINGS[env_id].w if row.w_lt1 else 1.0,
-                            budget=d.budget(env_id, row.method),
-                            n_rollouts=d.rollouts(env_id, row.method),
-                            test_rollouts=d.test_rollouts[env_id],
-                            train_key=tkey,
-                            train_frames=train[tkey].ppo.total_frames,
-                            method_config=d.method_configs.get(row.method),
-                        )
+                    run = DesignUnit(
+                        env_id=env_id,
+                        row=row_name,
+                        seed=seed,
+                        w=PAPER_SETTINGS[env_id].w if row.w_lt1 else 1.0,
+                        budget=d.budget(env_id, row.method),
+                        n_rollouts=d.rollouts(env_id, row.method),
+                        test_rollouts=d.test_rollouts[env_id],
+                        train_key=tkey,
+                        train_frames=train[tkey].ppo.total_frames,
+                        method_config=d.method_configs.get(row.method),
                     )
+                    units.append(run)
+                    if config.kind == "retest":
+                        retests.append(
+                            RetestUnit(
+                                env_id=env_id,
+                                row=row_name,
+                                seed=seed,
+                                n=d.retest_rollouts[env_id],
+                                design_key=run.key,
+                                train_key=tkey,
+                            )
+                        )
+        units += retests
     keys = [u.key for u in units]
     if len(set(keys)) != len(keys):
         dup = [k for k, n in collections.Counter(keys).items() if n > 1]
@@ -445,7 +460,7 @@ def run_experiment(
     """Run an experiment: every missing unit, resuming partial ones.
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"`` or an
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"`` or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
         envs, seeds, variants, rows: Narrow the preset's selections.

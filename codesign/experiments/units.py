@@ -33,7 +33,9 @@ from codesign._io import atomic_write_json, git_revision, package_versions
 from codesign.experiments.config import TABLE1_ROWS, short_name
 
 __all__ = [
+    "RETEST_SEED_OFFSET",
     "DesignUnit",
+    "RetestUnit",
     "State",
     "SweepUnit",
     "TrainUnit",
@@ -366,6 +368,18 @@ class SweepUnit(Unit):
 
 
 # -- Table I / Fig. 7: design optimisation ----------------------------------------
+def _load_policy(root: Path, train_key: str, env_id: str) -> Any:
+    """The policy of a training unit, its recorded source being its key (not an
+    absolute path), so results do not depend on where the results tree lives."""
+    from codesign.policy import UniversalPolicy
+    from codesign.policy.checkpoint import load_checkpoint
+
+    policy_key = f"{train_key}/policy.pt"
+    return UniversalPolicy(
+        load_checkpoint(Path(root) / policy_key, env_id=env_id), source=policy_key
+    )
+
+
 @dataclass(frozen=True)
 class DesignUnit(Unit):
     """One optimiser run: ``table1/<Env>/<row>/seed<k>.json`` (+ ``.unit.json``).
@@ -463,8 +477,6 @@ class DesignUnit(Unit):
 
     def run(self, root: Path) -> bool:
         from codesign.experiments.design import optimize_design
-        from codesign.policy import UniversalPolicy
-        from codesign.policy.checkpoint import load_checkpoint
 
         if self.state(root) == "complete":
             return False
@@ -475,13 +487,7 @@ class DesignUnit(Unit):
             # from the moved file (it is finished, so no iteration is redone).
             os.replace(p["result"], p["partial"])
         write_json(p["unit"], self._record(False, wall_time_s=None))
-        policy_key = f"{self.train_key}/policy.pt"
-        # The policy's recorded source is its key, not an absolute path, so the
-        # result does not depend on where the results tree lives.
-        policy = UniversalPolicy(
-            load_checkpoint(Path(root) / policy_key, env_id=self.env_id),
-            source=policy_key,
-        )
+        policy = _load_policy(root, self.train_key, self.env_id)
         config = None
         if self.method_config is not None:
             from codesign.bo import METHODS
@@ -516,4 +522,203 @@ class DesignUnit(Unit):
             ),
         )
         shutil.rmtree(p["partial_dir"], ignore_errors=True)
+        return True
+
+
+# -- Table I, re-tested: the d_i* of a run with many more test rollouts -------------
+
+#: Added to a run's seed to seed the retest's evaluator: its test rollouts are
+#: independent of the run's own (``SeedSequence([seed, stream, task, j])`` streams).
+RETEST_SEED_OFFSET = 1_000_000
+RETEST_PROTOCOL = (
+    "PolicyEvaluator.test_success(d, n): tasks stratified over H, the same seeded "
+    "disturbance sequences for every design of the run, the run's σ_ε and action mode"
+)
+
+
+@dataclass(frozen=True)
+class RetestUnit(Unit):
+    """The d_i* of one Table I run over its first and last five iterations, tested
+    with ``n`` rollouts each: ``retest/<Env>/<row>/seed<k>.json``.
+
+    The protocol's 25 test rollouts leave a binomial noise of ≈ 0.07 on each test
+    success, and Q_e5 mostly repeats one design, so a seed's Q_e5 carries nearly all of
+    it. This unit measures the same quantities with ``n`` rollouts a design on a seed
+    stream independent of the run's (``seed + RETEST_SEED_OFFSET``), under the run's
+    σ_ε and action mode. Success only: q_rob is not computed (``robustness=False``:
+    the same successes, the same trajectories).
+
+    A partial file keeps the designs already tested, and a rerun tests only the rest;
+    a stored retest whose designs no longer match the run's (the run was recomputed)
+    is stale and is recomputed.
+
+    Attributes:
+        env_id: The environment.
+        row: The Table I row.
+        seed: The run's seed.
+        n: Test rollouts per design.
+        design_key: Key of the :class:`DesignUnit` whose d_i* are tested.
+        train_key: Key of the training unit whose policy the run used.
+        k: Iterations at each end (Q_s5 and Q_e5: 5).
+    """
+
+    env_id: str
+    row: str
+    seed: int
+    n: int
+    design_key: str
+    train_key: str
+    k: int = 5
+
+    def __post_init__(self) -> None:
+        for name in ("n", "k"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        return f"retest/{short_name(self.env_id)}/{self.row}/seed{self.seed}"
+
+    @property
+    def deps(self) -> tuple[str, ...]:  # type: ignore[override]
+        return (self.design_key,)
+
+    def path(self, root: Path) -> Path:
+        return Path(root) / f"{self.key}.json"
+
+    def result_path(self, root: Path) -> Path:
+        """The tested run's :class:`~codesign.bo.OptimizationResult` file."""
+        return Path(root) / f"{self.design_key}.json"
+
+    def describe(self) -> dict[str, Any]:
+        return _plain(
+            {
+                "kind": "retest",
+                "key": self.key,
+                "env_id": self.env_id,
+                "row": self.row,
+                "seed": self.seed,
+                "n": self.n,
+                "k": self.k,
+                "evaluator_seed": self.seed + RETEST_SEED_OFFSET,
+                "design_key": self.design_key,
+                "policy": f"{self.train_key}/policy.pt",
+                "protocol": RETEST_PROTOCOL,
+            }
+        )
+
+    def _ends(self, result: Any) -> list[tuple[int, list[float]]]:
+        """(iteration, d_i*) over the first and the last ``k`` iterations of a run."""
+        t = len(result.iterations)
+        its = sorted(set(range(min(self.k, t))) | set(range(max(0, t - self.k), t)))
+        return [(i, [float(x) for x in result.iterations[i].best_design]) for i in its]
+
+    def _wanted(self, root: Path) -> list[tuple[int, list[float]]] | None:
+        """:meth:`_ends` of the run in the tree; ``None`` if it is not there."""
+        from codesign.bo import OptimizationResult
+
+        path = self.result_path(root)
+        return self._ends(OptimizationResult.load(path)) if path.exists() else None
+
+    def state(self, root: Path) -> State:
+        stored = _read_json(self.path(root))
+        if stored is None:
+            return "missing"
+        fields = _diff(stored.get("unit", {}), self.describe())
+        if fields:
+            raise _mismatch(self.path(root), fields)
+        wanted = self._wanted(root)
+        if not stored.get("complete") or wanted is None:
+            return "partial"
+        got = [(r["iteration"], r["design"]) for r in stored.get("iterations", [])]
+        return "complete" if got == wanted else "partial"
+
+    def run(self, root: Path) -> bool:
+        import time
+
+        import torch
+
+        from codesign.bo import OptimizationResult
+        from codesign.policy import PolicyEvaluator
+
+        if self.state(root) == "complete":
+            return False
+        t0 = time.perf_counter()
+        result = OptimizationResult.load(self.result_path(root))
+        wanted = self._ends(result)
+        # Designs tested by an interrupted run of this unit (same config) are kept.
+        done: dict[tuple[float, ...], dict[str, Any]] = {}
+        stored = _read_json(self.path(root))
+        if stored is not None and _plain(stored.get("unit", {})) == self.describe():
+            for d in stored.get("designs", []):
+                if d.get("n") == self.n:
+                    done[tuple(d["design"])] = d
+        designs: list[list[float]] = []
+        for _, d in wanted:
+            if d not in designs:
+                designs.append(d)
+        problem = result.problem
+        policy_key = f"{self.train_key}/policy.pt"
+        if problem.get("policy_source", policy_key) != policy_key:
+            raise UnitConfigError(
+                f"{self.result_path(root)} ran with {problem['policy_source']}, not "
+                f"{policy_key}"
+            )
+        policy = _load_policy(root, self.train_key, self.env_id)
+        evaluator = PolicyEvaluator(
+            policy,
+            self.env_id,
+            n_rollouts=1,
+            w=1.0,
+            sigma=problem.get("sigma"),
+            seed=self.seed + RETEST_SEED_OFFSET,
+            deterministic=bool(problem.get("deterministic_actions", True)),
+            robustness=False,
+        )
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # small MLP calls; units run side by side
+
+        def record(complete: bool) -> dict[str, Any]:
+            tested = [done[tuple(d)] for d in designs if tuple(d) in done]
+            rec = self._record(
+                complete,
+                sigma=evaluator.sigma,
+                designs=tested,
+                wall_time_s=round(time.perf_counter() - t0, 3),
+            )
+            if complete:
+                rate = {tuple(d["design"]): d["test_success"] for d in tested}
+                its = [
+                    dict(
+                        iteration=i,
+                        design=d,
+                        test_success=rate[tuple(d)],
+                        test_success_protocol=result.iterations[i].test_success,
+                    )
+                    for i, d in wanted
+                ]
+                first = [r["test_success"] for r in its if r["iteration"] < self.k]
+                t = len(result.iterations)
+                last = [r["test_success"] for r in its if r["iteration"] >= t - self.k]
+                rec.update(
+                    iterations=its,
+                    q_s5=sum(first) / len(first),
+                    q_e5=sum(last) / len(last),
+                )
+            return rec
+
+        try:
+            for d in designs:
+                if tuple(d) in done:
+                    continue
+                rate, se = evaluator.test_success(d, n=self.n)
+                done[tuple(d)] = dict(
+                    design=d, n=self.n, test_success=rate, test_success_se=se
+                )
+                write_json(self.path(root), record(False))
+        finally:
+            torch.set_num_threads(threads)
+            evaluator.close()
+        write_json(self.path(root), record(True))
         return True

@@ -275,3 +275,57 @@ def test_paper_data_matches_runner_config_and_envs() -> None:
             paper.PAPER_TRAIN_SIGMA[short]
             == env_class(env_id).default_disturbance_sigma
         )
+
+
+# -- Table I from the low-noise retests ----------------------------------------------
+def _write_retest(root: Path, row: str, seed: int, rates: dict[int, float]) -> None:
+    """A retest file of a hand-made run: retested success per iteration in ``rates``
+    (the first and last five of 12), or a partial file when ``rates`` is empty."""
+    hist = HIST[(row, seed)]
+    its = [
+        dict(
+            iteration=i,
+            design=[0.6],
+            test_success=y,
+            test_success_protocol=hist[i],
+        )
+        for i, y in rates.items()
+    ]
+    data: dict = {"unit": {"n": 400, "k": 5}, "complete": bool(rates), "designs": []}
+    if rates:
+        data.update(
+            iterations=its,
+            q_s5=float(np.mean([rates[i] for i in range(5)])),
+            q_e5=float(np.mean([rates[i] for i in range(7, 12)])),
+        )
+    path = root / "retest" / "VPush" / row / f"seed{seed}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data))
+
+
+def test_table1_from_retests(tmp_path: Path) -> None:
+    root = make_tree(tmp_path / "results")
+    ends = [*range(5), *range(7, 12)]
+    _write_retest(root, "mtbo_wlt1_b1", 0, {i: 0.7 for i in ends})
+    _write_retest(root, "mtbo_wlt1_b1", 1, {i: (0.5 if i < 5 else 0.9) for i in ends})
+    _write_retest(root, "mtbo_wlt1_b1", 2, {})  # partial: left out
+    re_ = analysis.retest_seeds(root)
+    assert list(re_["seed"]) == [0, 1, 2]
+    assert list(re_["complete"]) == [True, True, False]
+    # The protocol columns are the run's own Q_s5 and Q_e5 (25 rollouts a design).
+    s0 = re_[re_["seed"] == 0].iloc[0]
+    hist = HIST[("mtbo_wlt1_b1", 0)]
+    assert s0["q_s5_protocol"] == pytest.approx(analysis.q_s5(hist))
+    assert s0["q_e5_protocol"] == pytest.approx(analysis.q_e5(hist))
+    assert math.isnan(re_[re_["seed"] == 2].iloc[0]["q_e5"])
+
+    t = analysis.table1(root, test="retest")
+    c = _cell(t, "mtbo_wlt1_b1")
+    assert c["n_seeds"] == 2 and c["seeds"] == [0, 1]
+    assert c["q_s5_mean"] == pytest.approx(0.6) and c["q_e5_mean"] == pytest.approx(0.8)
+    assert c["n_roll_mean"] == pytest.approx((90 + 75) / 2)  # N_roll: from the runs
+    assert _cell(t, "ga_wlt1_b1")["n_seeds"] == 0  # no retest there
+    # The protocol table is unchanged by the retests beside it.
+    assert _cell(analysis.table1(root), "mtbo_wlt1_b1")["n_seeds"] == 3
+    with pytest.raises(ValueError, match="test must be"):
+        analysis.table1_seeds(root, test="best")

@@ -25,6 +25,8 @@ import torch
 from codesign.bo import OptimizationResult
 from codesign.cli import main
 from codesign.experiments import run_experiment
+from codesign.experiments.units import RETEST_SEED_OFFSET, RetestUnit
+from codesign.policy import PolicyEvaluator
 from codesign.policy.model_card import random_pair_success
 from codesign.policy.trainer import LOG_FIELDS
 from codesign.policy.universal import UniversalPolicy
@@ -92,6 +94,7 @@ def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     reports["fig7"] = cli("fig7", *SMOKE, "--root", str(root))
     reports["fig5"] = cli("fig5", *SMOKE, "--root", str(root))
     reports["fig6"] = cli("fig6", *SMOKE, "--root", str(root))
+    reports["retest"] = cli("retest", *SMOKE, "--root", str(root))
     return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
 
 
@@ -164,7 +167,7 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
 def test_rerun_does_no_work(tree: dict) -> None:
     root = tree["root"]
     before = snapshot(root)
-    for kind in ("fig5", "fig6", "table1", "fig7"):
+    for kind in ("fig5", "fig6", "table1", "fig7", "retest"):
         report = run_experiment(kind, "smoke", **SEL, root=root, progress=False)
         assert report.ran == [] and report.ok
         assert len(report.skipped) == len(report.units) > 0
@@ -194,6 +197,78 @@ def test_a_fig6_point_is_the_model_card_protocol(tree: dict) -> None:
     card = random_pair_success(policy, 3, seed=0, sigma=0.5)
     assert card.rate == point["success_rate"]
     assert card.robustness == pytest.approx(sum(point["robustness"]) / 3, abs=1e-12)
+
+
+def test_retest_tests_the_first_and_last_five_designs(tree: dict) -> None:
+    root, report = tree["root"], tree["reports"]["retest"]
+    assert not report["failed"] and not report["blocked"]
+    assert sorted(report["ran"]) == sorted(f"retest/VPush/{r}/seed0" for r in ROWS)
+    assert len(report["skipped"]) == 2 + len(ROWS)  # two policies, seven runs
+    data = json.loads((root / "retest/VPush/mtbo_wlt1_b1/seed0.json").read_text())
+    result = OptimizationResult.load(root / "table1/VPush/mtbo_wlt1_b1/seed0.json")
+    assert data["complete"] is True and data["unit"]["n"] == 4
+    # 6 iterations: the first five (0-4) and the last five (1-5) cover all of them.
+    its = data["iterations"]
+    assert [r["iteration"] for r in its] == list(range(6))
+    assert [r["design"] for r in its] == [
+        list(r.best_design) for r in result.iterations
+    ]
+    assert [r["test_success_protocol"] for r in its] == list(result.test_successes)
+    designs = {tuple(d["design"]): d for d in data["designs"]}
+    assert set(designs) == {tuple(r["design"]) for r in its}  # each design once
+    assert data["q_s5"] == pytest.approx(sum(r["test_success"] for r in its[:5]) / 5)
+    assert data["q_e5"] == pytest.approx(sum(r["test_success"] for r in its[1:]) / 5)
+    # A design's retest is the evaluator's test success on the retest seed stream.
+    policy = UniversalPolicy.load(root / "fig5/VPush/rob1-pert1/seed0/policy.pt")
+    ev = PolicyEvaluator(
+        policy,
+        sigma=result.problem["sigma"],
+        seed=RETEST_SEED_OFFSET,
+        robustness=False,
+    )
+    d0 = its[-1]["design"]
+    assert ev.test_success(d0, n=4)[0] == designs[tuple(d0)]["test_success"]
+    ev.close()
+
+
+def test_retest_resumes_and_detects_a_recomputed_run(
+    tree: dict, tmp_path: Path
+) -> None:
+    ref, root = tree["root"], tmp_path / "copy"
+    for key in (
+        "fig5/VPush/rob1-pert1/seed0/policy.pt",
+        "table1/VPush/mtbo_wlt1_b1/seed0.json",
+        "retest/VPush/mtbo_wlt1_b1/seed0.json",
+    ):
+        (root / key).parent.mkdir(parents=True, exist_ok=True)
+        (root / key).write_bytes((ref / key).read_bytes())
+    unit = RetestUnit(
+        env_id="codesign/VPush-v0",
+        row="mtbo_wlt1_b1",
+        seed=0,
+        n=4,
+        design_key="table1/VPush/mtbo_wlt1_b1/seed0",
+        train_key="fig5/VPush/rob1-pert1/seed0",
+    )
+    path = root / "retest/VPush/mtbo_wlt1_b1/seed0.json"
+    full = json.loads(path.read_text())
+    assert unit.describe() == full["unit"] and unit.state(root) == "complete"
+    # Interrupted after the first design (marked so it shows it is kept, not redone).
+    kept = dict(full["designs"][0], test_success=0.125)
+    partial = {**full, "complete": False, "designs": [kept]}
+    del partial["iterations"], partial["q_s5"], partial["q_e5"]
+    path.write_text(json.dumps(partial))
+    assert unit.state(root) == "partial"
+    assert unit.run(root) is True and unit.state(root) == "complete"
+    resumed = json.loads(path.read_text())
+    assert resumed["designs"][0]["test_success"] == 0.125
+    assert resumed["designs"][1:] == full["designs"][1:]
+    # The run recomputed with another last design: the retest is stale.
+    run_path = root / "table1/VPush/mtbo_wlt1_b1/seed0.json"
+    run = json.loads(run_path.read_text())
+    run["iterations"][-1]["best_design"] = [1.0]
+    run_path.write_text(json.dumps(run))
+    assert unit.state(root) == "partial"
 
 
 def test_killed_run_resumes_to_the_same_results(tree: dict, tmp_path: Path) -> None:

@@ -10,6 +10,7 @@ import pytest
 from codesign.experiments import (
     FIG6_SIGMAS,
     DesignUnit,
+    RetestUnit,
     SweepSettings,
     SweepUnit,
     TrainingSettings,
@@ -118,6 +119,21 @@ def test_plans_have_their_units_and_dependencies() -> None:
     t = next(u for u in table1.units if u.key == "table1/VPush/mtbo_wlt1_b1/seed0")
     f = next(u for u in plan_experiment("fig7", "smoke").units if u.key == t.key)
     assert t.describe() == f.describe()
+
+    # retest: table1's units, then one retest per run, reading that run.
+    retest = plan_experiment("retest", "smoke")
+    assert retest.units[: len(table1.units)] == table1.units
+    tests = retest.units[len(table1.units) :]
+    assert len(tests) == 14 and all(isinstance(u, RetestUnit) for u in tests)
+    by_key = {u.key: u for u in runs}
+    for u in tests:
+        assert isinstance(u, RetestUnit)
+        run = by_key[u.deps[0]]
+        assert (u.row, u.seed, u.env_id) == (run.row, run.seed, run.env_id)
+        assert u.train_key == run.train_key and u.n == 4 and u.k == 5
+        assert u.key == f"retest/VPush/{u.row}/seed{u.seed}"
+    paper_retest = plan_experiment("retest", "paper", envs=["Catch"], seeds=[0])
+    assert {u.n for u in paper_retest.units if isinstance(u, RetestUnit)} == {400}
 
     paper = plan_experiment("fig6", "paper")
     assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
