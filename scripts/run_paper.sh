@@ -15,3 +15,12 @@ for env in VPush Catch PandaUPush Scoop; do
     echo "$(date '+%F %T') end $kind $env rc=$rc"
   done
 done
+# The low-noise retest of the Table I designs, on the envs where it is cheap (a Panda
+# UPush test rollout took 0.14 s against 0.015-0.019 s for Catch and VPush on one
+# sitting; add PandaUPush and Scoop here to retest them too).
+for env in VPush Catch; do
+  echo "$(date '+%F %T') start retest $env"
+  codesign experiment retest --preset paper --env "$env" --quiet \
+    >> "results/logs/retest-$env.json" 2>> "results/logs/retest-$env.log"
+  echo "$(date '+%F %T') end retest $env rc=$?"
+done
