@@ -539,13 +539,10 @@ def retest_seeds(
                 data = _read_json(path)
                 if seed is None or data is None:
                     continue
-                its = data.get("iterations", [])
+                # The stored iterations are the run's first and last k (all of them
+                # when T < 2k): Q_s5 and Q_e5 of that series are the run's.
+                y = [r["test_success_protocol"] for r in data.get("iterations", [])]
                 k = int(data.get("unit", {}).get("k", FIRST_LAST_K))
-                t = max((r["iteration"] for r in its), default=-1) + 1
-                first = [r["test_success_protocol"] for r in its if r["iteration"] < k]
-                last = [
-                    r["test_success_protocol"] for r in its if r["iteration"] >= t - k
-                ]
                 done = bool(data.get("complete"))
                 out.append(
                     dict(
@@ -557,8 +554,8 @@ def retest_seeds(
                         n_designs=len(data.get("designs", [])),
                         q_s5=float(data["q_s5"]) if done else math.nan,
                         q_e5=float(data["q_e5"]) if done else math.nan,
-                        q_s5_protocol=float(np.mean(first)) if first else math.nan,
-                        q_e5_protocol=float(np.mean(last)) if last else math.nan,
+                        q_s5_protocol=q_s5(y, k),
+                        q_e5_protocol=q_e5(y, k),
                     )
                 )
     cols = ["env", "row", "seed", "complete", "n", "n_designs", "q_s5", "q_e5"]

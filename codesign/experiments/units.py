@@ -621,18 +621,30 @@ class RetestUnit(Unit):
         path = self.result_path(root)
         return self._ends(OptimizationResult.load(path)) if path.exists() else None
 
-    def state(self, root: Path) -> State:
+    def _stored(self, root: Path) -> dict[str, Any] | None:
+        """The stored retest, if any (raises if it was made with another config)."""
         stored = _read_json(self.path(root))
+        if stored is not None:
+            fields = _diff(stored.get("unit", {}), self.describe())
+            if fields:
+                raise _mismatch(self.path(root), fields)
+        return stored
+
+    @staticmethod
+    def _is_complete(
+        stored: dict[str, Any], wanted: list[tuple[int, list[float]]] | None
+    ) -> bool:
+        if not stored.get("complete") or wanted is None:
+            return False
+        got = [(r["iteration"], r["design"]) for r in stored.get("iterations", [])]
+        return got == wanted
+
+    def state(self, root: Path) -> State:
+        stored = self._stored(root)
         if stored is None:
             return "missing"
-        fields = _diff(stored.get("unit", {}), self.describe())
-        if fields:
-            raise _mismatch(self.path(root), fields)
-        wanted = self._wanted(root)
-        if not stored.get("complete") or wanted is None:
-            return "partial"
-        got = [(r["iteration"], r["design"]) for r in stored.get("iterations", [])]
-        return "complete" if got == wanted else "partial"
+        complete = self._is_complete(stored, self._wanted(root))
+        return "complete" if complete else "partial"
 
     def run(self, root: Path) -> bool:
         import time
@@ -640,20 +652,21 @@ class RetestUnit(Unit):
         import torch
 
         from codesign.bo import OptimizationResult
+        from codesign.experiments.analysis import q_e5, q_s5
         from codesign.policy import PolicyEvaluator
 
-        if self.state(root) == "complete":
-            return False
         t0 = time.perf_counter()
+        stored = self._stored(root)
         result = OptimizationResult.load(self.result_path(root))
         wanted = self._ends(result)
+        if stored is not None and self._is_complete(stored, wanted):
+            return False
         # Designs tested by an interrupted run of this unit (same config) are kept.
-        done: dict[tuple[float, ...], dict[str, Any]] = {}
-        stored = _read_json(self.path(root))
-        if stored is not None and _plain(stored.get("unit", {})) == self.describe():
-            for d in stored.get("designs", []):
-                if d.get("n") == self.n:
-                    done[tuple(d["design"])] = d
+        done: dict[tuple[float, ...], dict[str, Any]] = {
+            tuple(d["design"]): d
+            for d in (stored or {}).get("designs", [])
+            if d.get("n") == self.n
+        }
         designs: list[list[float]] = []
         for _, d in wanted:
             if d not in designs:
@@ -698,14 +711,10 @@ class RetestUnit(Unit):
                     )
                     for i, d in wanted
                 ]
-                first = [r["test_success"] for r in its if r["iteration"] < self.k]
-                t = len(result.iterations)
-                last = [r["test_success"] for r in its if r["iteration"] >= t - self.k]
-                rec.update(
-                    iterations=its,
-                    q_s5=sum(first) / len(first),
-                    q_e5=sum(last) / len(last),
-                )
+                # The ends of the run are its first and last k iterations (all of
+                # them when T < 2k), so Q_s5 and Q_e5 of the ends are the run's.
+                y = [r["test_success"] for r in its]
+                rec.update(iterations=its, q_s5=q_s5(y, self.k), q_e5=q_e5(y, self.k))
             return rec
 
         try:
