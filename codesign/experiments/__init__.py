@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from codesign.experiments import analysis, figures, paper
     from codesign.experiments.analysis import (
         claim_a,
+        claim_a_factorial,
         claim_b,
         claim_c,
         coverage,
@@ -33,6 +34,7 @@ if TYPE_CHECKING:
         table1,
     )
     from codesign.experiments.config import (
+        FACTORIAL_ROWS,
         FIG5_FRAMES,
         FIG6_SIGMAS,
         FIG7_ROWS,
@@ -41,6 +43,7 @@ if TYPE_CHECKING:
         DesignSettings,
         ExperimentConfig,
         SweepSettings,
+        Table1Row,
         TrainingSettings,
         experiment_config,
     )
@@ -98,6 +101,8 @@ _LAZY: dict[str, str] = {
     "SweepSettings": "codesign.experiments.config",
     "SweepUnit": "codesign.experiments.units",
     "TABLE1_ROWS": "codesign.experiments.config",
+    "FACTORIAL_ROWS": "codesign.experiments.config",
+    "Table1Row": "codesign.experiments.config",
     "TrainUnit": "codesign.experiments.units",
     "TrainingSettings": "codesign.experiments.config",
     "Unit": "codesign.experiments.units",
@@ -106,6 +111,7 @@ _LAZY: dict[str, str] = {
     "VARIANTS": "codesign.experiments.config",
     "analysis": "codesign.experiments.analysis",
     "claim_a": "codesign.experiments.analysis",
+    "claim_a_factorial": "codesign.experiments.analysis",
     "claim_b": "codesign.experiments.analysis",
     "claim_c": "codesign.experiments.analysis",
     "coverage": "codesign.experiments.analysis",
@@ -145,6 +151,7 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
+    "FACTORIAL_ROWS",
     "FIG5_FRAMES",
     "FIG6_SIGMAS",
     "FIG7_ROWS",
@@ -164,6 +171,7 @@ __all__ = [
     "RetestUnit",
     "SweepSettings",
     "SweepUnit",
+    "Table1Row",
     "TrainUnit",
     "TrainingSettings",
     "Unit",
@@ -171,6 +179,7 @@ __all__ = [
     "UnitResult",
     "analysis",
     "claim_a",
+    "claim_a_factorial",
     "claim_b",
     "claim_c",
     "coverage",

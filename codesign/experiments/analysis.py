@@ -66,16 +66,19 @@ __all__ = [
     "BOOTSTRAP_LEVEL",
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_SEED",
+    "FACTORIAL_CONTRASTS",
     "FIRST_LAST_K",
     "N_ROLL_TOLERANCE",
     "RunMetrics",
     "Snapshot",
     "bootstrap_ci",
     "claim_a",
+    "claim_a_factorial",
     "claim_b",
     "claim_c",
     "coverage",
     "coverage_summary",
+    "factorial_cells",
     "fig5_curves",
     "fig5_runs",
     "fig6_curves",
@@ -660,11 +663,14 @@ def table1(
     level: float = BOOTSTRAP_LEVEL,
     seed: int = BOOTSTRAP_SEED,
     test: str = "protocol",
+    rows: Sequence[str] | None = None,
 ) -> pd.DataFrame:
     """Table I: per row and env, Q_s5, Q_e5 and N̄_roll over seeds, beside the paper's.
 
     ``test="retest"`` takes Q_s5 and Q_e5 from the low-noise retests instead of the
     runs' 25-rollout tests, over the seeds that have one (:func:`table1_seeds`).
+    ``rows`` picks the rows (default: the paper's seven; the factorial's off-paper
+    rows, which share the tree, only when named).
 
     Only complete runs count unless ``include_partial`` (then a partial run's "last
     five" are the last five it has, a provisional number). Every row of
@@ -685,8 +691,7 @@ def table1(
         if envs is not None
         else _envs(Path(root), "table1", None)
     )
-    rows = [r.name for r in PAPER_ROWS]
-    rows += sorted(set(per_seed["row"]) - set(rows))
+    rows = [r.name for r in PAPER_ROWS] if rows is None else list(rows)
     out = []
     for row in rows:
         spec = _ROW_BY_NAME.get(row)
@@ -843,6 +848,170 @@ def claim_a(
                     )
                 )
     return pd.DataFrame(out)
+
+
+def _factorial_rows(method: str) -> dict[tuple[bool, str], str]:
+    """The factorial's cells of a method (β = 1): (w < 1?, policy variant) -> row."""
+    return {
+        (True, "rob1-pert1"): f"{method}_wlt1_b1",
+        (False, "rob0-pert1"): f"{method}_w1_b1",
+        (True, "rob0-pert1"): f"{method}_wlt1_b1_rob0",
+        (False, "rob1-pert1"): f"{method}_w1_b1_rob1",
+    }
+
+
+def _factorial_frame(
+    root: str | Path,
+    envs: Iterable[str] | None,
+    test: str,
+    per_seed: pd.DataFrame | None,
+) -> pd.DataFrame:
+    if per_seed is None:
+        per_seed = table1_seeds(root, envs=envs, test=test)
+    return per_seed.loc[per_seed["complete"].astype(bool)]
+
+
+def factorial_cells(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    test: str = "retest",
+    per_seed: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """The claim (a) factorial's 2 x 2 cells (w x policy) per method and env.
+
+    Per method at β = 1: the paper's (w < 1, ``rob1-pert1``) and (w = 1,
+    ``rob0-pert1``) rows and the off-paper (w < 1, ``rob0-pert1``) and (w = 1,
+    ``rob1-pert1``) rows (:data:`~codesign.experiments.config.FACTORIAL_ROWS`).
+
+    Args:
+        root: The results tree.
+        envs: Environments (default: every one in the tree).
+        test: ``"retest"`` (default: Q_s5 and Q_e5 from the low-noise retests) or
+            ``"protocol"`` (the runs' own 25-rollout tests).
+        per_seed: A :func:`table1_seeds` frame to use instead of reading ``root``.
+
+    Returns:
+        One row per (method, env, w_lt1, policy) with data: ``row``, ``n_seeds``,
+        ``seeds``, ``q_s5_mean``, ``q_s5_std``, ``q_e5_mean``, ``q_e5_std``.
+    """
+    done = _factorial_frame(root, envs, test, per_seed)
+    out = []
+    for method in ("mtbo", "bo", "ga"):
+        for env in sorted(set(done["env"]), key=_env_key):
+            for (w_lt1, policy), row in _factorial_rows(method).items():
+                cell = done[(done["env"] == env) & (done["row"] == row)]
+                if cell.empty:
+                    continue
+                rec: dict[str, Any] = dict(
+                    method=method,
+                    env=env,
+                    w_lt1=w_lt1,
+                    policy=policy,
+                    row=row,
+                    n_seeds=len(cell),
+                    seeds=sorted(int(x) for x in cell["seed"]),
+                )
+                for q in ("q_s5", "q_e5"):
+                    rec[f"{q}_mean"], rec[f"{q}_std"] = _mean_std(
+                        cell[q].to_numpy(dtype=float)
+                    )
+                out.append(rec)
+    cols = ["method", "env", "w_lt1", "policy", "row", "n_seeds", "seeds"]
+    return pd.DataFrame(
+        out, columns=[*cols, "q_s5_mean", "q_s5_std", "q_e5_mean", "q_e5_std"]
+    )
+
+
+#: The factorial's contrasts: name -> (+1 cells, -1 cells), cells (w < 1?, policy);
+#: a side of two cells is their per-seed mean.
+FACTORIAL_CONTRASTS: dict[str, tuple[tuple[tuple[bool, str], ...], ...]] = {
+    "objective | rob1-pert1": (((True, "rob1-pert1"),), ((False, "rob1-pert1"),)),
+    "objective | rob0-pert1": (((True, "rob0-pert1"),), ((False, "rob0-pert1"),)),
+    "policy | w<1": (((True, "rob1-pert1"),), ((True, "rob0-pert1"),)),
+    "policy | w=1": (((False, "rob1-pert1"),), ((False, "rob0-pert1"),)),
+    "objective (main)": (
+        ((True, "rob1-pert1"), (True, "rob0-pert1")),
+        ((False, "rob1-pert1"), (False, "rob0-pert1")),
+    ),
+    "policy (main)": (
+        ((True, "rob1-pert1"), (False, "rob1-pert1")),
+        ((True, "rob0-pert1"), (False, "rob0-pert1")),
+    ),
+    "paper's contrast": (((True, "rob1-pert1"),), ((False, "rob0-pert1"),)),
+}
+
+
+def claim_a_factorial(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    metrics: Sequence[str] = ("q_e5", "q_s5"),
+    test: str = "retest",
+    per_seed: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """Claim (a) taken apart: the objective's and the policy's effects per method, env.
+
+    The paper's contrast (w < 1 with the ``rob1-pert1`` policy against w = 1 with
+    ``rob0-pert1``) changes both. With the factorial's four cells
+    (:func:`factorial_cells`) each factor's effect is measured at each level of the
+    other (``"objective | <policy>"``: w < 1 minus w = 1 with that policy;
+    ``"policy | w<1"`` / ``"policy | w=1"``: ``rob1-pert1`` minus ``rob0-pert1``) and
+    as a main effect (each side the per-seed mean of its two cells).
+
+    Seeds pair the cells: the same seed index is the same training seed and the same
+    test rollout seeds (for the objective effect at a fixed policy, the same policy
+    too). Each contrast is the per-seed difference over the seeds that have all the
+    cells it needs, tested with a two-sided paired t-test (H0: no effect). The plan
+    was fixed before the off-paper runs were made (``docs/results-schema.md``).
+
+    Returns:
+        One row per (method, env, metric, contrast) where the method has a run:
+        ``n`` (paired seeds), ``diff``
+        (mean per-seed difference), ``diff_std``, ``t``, ``p`` (two-sided; NaN with
+        fewer than two seeds or differences without spread).
+    """
+    done = _factorial_frame(root, envs, test, per_seed)
+    out = []
+    for method in ("mtbo", "bo", "ga"):
+        rows = _factorial_rows(method)
+        for env in sorted(set(done["env"]), key=_env_key):
+            here = done[done["env"] == env]
+            if not here["row"].isin(list(rows.values())).any():
+                continue  # the method has no factorial run on this env
+            for metric in metrics:
+                by_cell = {
+                    cell: here[here["row"] == row].set_index("seed")[metric]
+                    for cell, row in rows.items()
+                }
+                for name, (plus, minus) in FACTORIAL_CONTRASTS.items():
+                    need = [by_cell[c] for c in (*plus, *minus)]
+                    seeds = sorted(set.intersection(*(set(x.index) for x in need)))
+                    d = np.array(
+                        [
+                            np.mean([float(by_cell[c][s]) for c in plus])
+                            - np.mean([float(by_cell[c][s]) for c in minus])
+                            for s in seeds
+                        ],
+                        dtype=float,
+                    )
+                    rec: dict[str, Any] = dict(
+                        method=method,
+                        env=env,
+                        metric=metric,
+                        contrast=name,
+                        n=d.size,
+                        diff=float(d.mean()) if d.size else math.nan,
+                        diff_std=float(np.std(d, ddof=1)) if d.size > 1 else math.nan,
+                        t=math.nan,
+                        p=math.nan,
+                    )
+                    if d.size > 1 and np.ptp(d) > 1e-12:  # not float noise
+                        res = stats.ttest_1samp(d, 0.0)
+                        rec["t"], rec["p"] = float(res.statistic), float(res.pvalue)
+                    out.append(rec)
+    cols = ["method", "env", "metric", "contrast", "n", "diff", "diff_std", "t", "p"]
+    return pd.DataFrame(out, columns=cols)
 
 
 def _seed_rates(points: pd.DataFrame, sigmas: Sequence[float]) -> np.ndarray:

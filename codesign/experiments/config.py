@@ -26,7 +26,11 @@ own: it reads the Table I MTBO (w < 1, β = 1) runs (:data:`FIG7_ROWS`). ``"rete
 adds to the Table I runs a low-noise test of their d_i* over the first and the last
 five iterations (:attr:`DesignSettings.retest_rollouts` rollouts a design instead of
 the protocol's 25; paper preset 400, smoke 4): the same Q_s5 and Q_e5 with most of
-the binomial test noise taken out.
+the binomial test noise taken out. ``"factorial"`` separates the two things claim (a)
+changes at once, the objective (w < 1 or w = 1) and the policy (``rob1-pert1`` or
+``rob0-pert1``): per method at β = 1, the two paper rows plus two off-paper rows
+(:data:`FACTORIAL_ROWS`) that pair each objective with the other policy, every run
+retested like ``"retest"``'s.
 """
 
 from __future__ import annotations
@@ -36,6 +40,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
+    "DESIGN_KINDS",
+    "DESIGN_ROWS",
+    "FACTORIAL_PLAN_ROWS",
+    "FACTORIAL_ROWS",
     "FIG5_FRAMES",
     "FIG6_SIGMAS",
     "FIG7_ROWS",
@@ -54,7 +62,9 @@ __all__ = [
     "short_name",
 ]
 
-KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7", "retest")
+KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7", "retest", "factorial")
+#: The kinds whose units are optimiser runs (:class:`Table1Row` rows).
+DESIGN_KINDS: tuple[str, ...] = ("table1", "fig7", "retest", "factorial")
 PRESET_NAMES: tuple[str, ...] = ("smoke", "paper")
 #: Rollouts per design of the paper preset's retest: binomial standard error ≤ 0.025
 #: (0.018 at a success rate of 0.85) against ≤ 0.1 for the protocol's 25.
@@ -92,15 +102,27 @@ class Table1Row:
         w_lt1: ``True`` for w < 1 (the env's ``PAPER_SETTINGS`` w, the ``rob1-pert1``
             policy), ``False`` for w = 1 (success only, the ``rob0-pert1`` policy).
         beta: β ∈ [0, 1] (1: task mean, 0: worst task).
+        policy: The training variant to optimise with instead of the one the paper
+            pairs with ``w_lt1`` (the off-paper rows of :data:`FACTORIAL_ROWS`);
+            ``None``: the paper's pairing.
     """
 
     method: str
     w_lt1: bool
     beta: float
+    policy: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.policy is not None and self.policy not in VARIANTS:
+            raise ValueError(
+                f"unknown policy variant {self.policy!r}; choose from {list(VARIANTS)}"
+            )
 
     @property
     def variant(self) -> str:
         """The training variant whose policy this row optimises with."""
+        if self.policy is not None:
+            return self.policy
         return "rob1-pert1" if self.w_lt1 else "rob0-pert1"
 
 
@@ -114,6 +136,31 @@ TABLE1_ROWS: dict[str, Table1Row] = {
     "ga_wlt1_b1": Table1Row("ga", True, 1.0),
     "ga_w1_b1": Table1Row("ga", False, 1.0),
 }
+
+#: Claim (a) of Table I (w < 1 beats w = 1) changes two things at once: the
+#: objective S_w (caging in it or not) and the policy (``rob1-pert1`` or
+#: ``rob0-pert1``). The ``"factorial"`` kind separates them: for each method at β = 1,
+#: the two paper rows and these two off-paper rows, which pair each objective with the
+#: other policy, make a 2 x 2 design (w x policy) on the same seeds.
+FACTORIAL_ROWS: dict[str, Table1Row] = {
+    "mtbo_wlt1_b1_rob0": Table1Row("mtbo", True, 1.0, policy="rob0-pert1"),
+    "mtbo_w1_b1_rob1": Table1Row("mtbo", False, 1.0, policy="rob1-pert1"),
+    "bo_wlt1_b1_rob0": Table1Row("bo", True, 1.0, policy="rob0-pert1"),
+    "bo_w1_b1_rob1": Table1Row("bo", False, 1.0, policy="rob1-pert1"),
+    "ga_wlt1_b1_rob0": Table1Row("ga", True, 1.0, policy="rob0-pert1"),
+    "ga_w1_b1_rob1": Table1Row("ga", False, 1.0, policy="rob1-pert1"),
+}
+
+#: Every optimiser row the runner knows: Table I's and the factorial's.
+DESIGN_ROWS: dict[str, Table1Row] = {**TABLE1_ROWS, **FACTORIAL_ROWS}
+
+#: The factorial kind's default rows: per method, the paper's β = 1 rows and the two
+#: off-paper ones (the paper rows' units are Table I's: the same keys and files).
+FACTORIAL_PLAN_ROWS: tuple[str, ...] = tuple(
+    name
+    for m in ("mtbo", "bo", "ga")
+    for name in (f"{m}_wlt1_b1", f"{m}_w1_b1", f"{m}_wlt1_b1_rob0", f"{m}_w1_b1_rob1")
+)
 
 #: Fig. 7 draws d_i* of the MTBO (w < 1, β = 1) runs of Table I.
 FIG7_ROWS: tuple[str, ...] = ("mtbo_wlt1_b1",)
@@ -315,7 +362,7 @@ class DesignSettings:
             object.__setattr__(self, name, mapping)
             for env_id, value in mapping.items():
                 _check_positive_int(f"{name}[{env_id!r}]", value)
-        methods = {r.method for r in TABLE1_ROWS.values()}
+        methods = {r.method for r in DESIGN_ROWS.values()}
         for name in ("method_iterations", "method_n_rollouts", "method_configs"):
             mapping = {k: dict(v) for k, v in getattr(self, name).items()}
             object.__setattr__(self, name, mapping)
@@ -399,14 +446,16 @@ class ExperimentConfig:
         kind: ``"fig5"`` (training curves), ``"fig6"`` (success against σ_ε),
             ``"table1"`` (design optimisation), ``"fig7"`` (the Table I MTBO
             w < 1, β = 1 runs) or ``"retest"`` (the Table I runs and a low-noise
-            test of their first and last five d_i*).
+            test of their first and last five d_i*) or ``"factorial"`` (claim (a)
+            as a 2 x 2 design, w x policy, with retests: :data:`FACTORIAL_ROWS`).
         preset: The preset it was built from (recorded, not interpreted).
         envs: Environment ids.
         seeds: Non-negative integer seeds; every unit's randomness derives from its
             seed.
         variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6``.
-        rows: Table I rows (:data:`TABLE1_ROWS`) for ``table1`` / ``fig7`` / ``retest``;
-            empty: all seven (for ``fig7``, :data:`FIG7_ROWS`).
+        rows: Optimiser rows (:data:`DESIGN_ROWS`) for ``table1`` / ``fig7`` /
+            ``retest`` / ``factorial``; empty: Table I's seven (for ``fig7``,
+            :data:`FIG7_ROWS`; for ``factorial``, :data:`FACTORIAL_PLAN_ROWS`).
         training: The Fig. 5 training budget (shared by every kind).
         sweep: The Fig. 6 budget.
         design: The Table I budget.
@@ -443,9 +492,11 @@ class ExperimentConfig:
             raise ValueError(f"seeds {list(seeds)} repeat a seed")
         object.__setattr__(self, "seeds", seeds)
         if not self.rows:
-            rows = FIG7_ROWS if self.kind == "fig7" else tuple(TABLE1_ROWS)
+            rows = {"fig7": FIG7_ROWS, "factorial": FACTORIAL_PLAN_ROWS}.get(
+                self.kind, tuple(TABLE1_ROWS)
+            )
             object.__setattr__(self, "rows", rows)
-        for name, known in (("variants", VARIANTS), ("rows", TABLE1_ROWS)):
+        for name, known in (("variants", VARIANTS), ("rows", DESIGN_ROWS)):
             chosen = tuple(getattr(self, name))
             if not chosen:
                 raise ValueError(f"{name} is empty; choose from {list(known)}")
@@ -460,10 +511,10 @@ class ExperimentConfig:
             )
         if self.kind == "fig6":
             _check_per_env("sweep.sigmas", self.sweep.sigmas, envs)
-        if self.kind in ("table1", "fig7", "retest"):
+        if self.kind in DESIGN_KINDS:
             for name in ("iterations", "n_rollouts", "test_rollouts"):
                 _check_per_env(f"design.{name}", getattr(self.design, name), envs)
-        if self.kind == "retest":
+        if self.kind in ("retest", "factorial"):
             _check_per_env("design.retest_rollouts", self.design.retest_rollouts, envs)
 
     def to_dict(self) -> dict[str, Any]:
@@ -526,14 +577,16 @@ def experiment_config(
     """The config of an experiment kind from a named preset.
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"`` or ``"retest"``.
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"`` or
+            ``"factorial"``.
         preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets) or ``"paper"`` (all four
             envs, seeds 0-4, the paper's budgets; see the module docstring).
         envs: Environments (short names or ids) instead of the preset's.
         seeds: Seeds instead of the preset's.
         variants: Training variants (Fig. 5/6) instead of all four.
-        rows: Table I rows instead of all seven (``fig7`` always uses
-            :data:`FIG7_ROWS`).
+        rows: Optimiser rows (:data:`DESIGN_ROWS`) instead of the kind's default
+            (Table I's seven; ``fig7`` always uses :data:`FIG7_ROWS`, ``factorial``
+            defaults to :data:`FACTORIAL_PLAN_ROWS`).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -544,7 +597,7 @@ def experiment_config(
             f"unknown preset {preset!r}; choose one of {list(PRESET_NAMES)}"
         )
     if rows is not None and not rows:
-        raise ValueError(f"rows is empty; choose from {list(TABLE1_ROWS)}")
+        raise ValueError(f"rows is empty; choose from {list(DESIGN_ROWS)}")
     if envs is not None:
         env_ids = tuple(_resolve_env(e) for e in envs)
     elif preset == "smoke":

@@ -39,6 +39,7 @@ from codesign.experiments.paper import (
 
 __all__ = [
     "draw_design",
+    "plot_factorial",
     "plot_fig5",
     "plot_fig6",
     "plot_fig7",
@@ -330,6 +331,87 @@ def plot_table1(source: str | Path | pd.DataFrame, path: str | Path) -> Path:
         fontsize=8,
     )
     fig.tight_layout()
+    return _save(fig, path)
+
+
+#: The factorial's cells in plot order: (w < 1?, policy) -> (label, colour, hatch).
+_FACTORIAL_STYLE: dict[tuple[bool, str], tuple[str, str, str]] = {
+    (True, "rob1-pert1"): ("w < 1, rob1-pert1 (paper row)", "tab:blue", ""),
+    (True, "rob0-pert1"): ("w < 1, rob0-pert1", "tab:blue", "//"),
+    (False, "rob1-pert1"): ("w = 1, rob1-pert1", "0.6", "//"),
+    (False, "rob0-pert1"): ("w = 1, rob0-pert1 (paper row)", "0.6", ""),
+}
+
+
+def plot_factorial(
+    source: str | Path | pd.DataFrame, path: str | Path, *, test: str = "retest"
+) -> Path:
+    """Claim (a)'s 2 x 2 factorial (w x policy) as bars (PNG + PDF).
+
+    One row of panels per env, Q_s5 and Q_e5 side by side; per method four bars, the
+    cells of :func:`~codesign.experiments.analysis.factorial_cells` (mean ± std over
+    seeds, the seed count at the foot of each bar): colour is the objective (blue
+    w < 1, grey w = 1), hatching the policy that is not the paper's pairing.
+
+    Args:
+        source: A results root or a ``factorial_cells`` frame.
+        path: The PNG to write (a PDF is written beside it).
+        test: For a root: ``"retest"`` or ``"protocol"`` test successes.
+    """
+    cells = (
+        source
+        if isinstance(source, pd.DataFrame)
+        else analysis.factorial_cells(source, test=test)
+    )
+    if cells.empty:
+        fig, axes = _subplots(1, 1, (6, 2.5))
+        _no_data(axes[0][0], "no factorial runs yet (codesign experiment factorial)")
+        return _save(fig, path)
+    envs = _env_order(cells["env"])
+    methods = [m for m in ("mtbo", "bo", "ga") if m in set(cells["method"])]
+    fig, axes = _subplots(len(envs), 2, (4.2 + 1.6 * len(methods), 2.9 * len(envs)))
+    width = 0.2
+    for i, env in enumerate(envs):
+        for j, q in enumerate(("q_s5", "q_e5")):
+            ax = axes[i][j]
+            for k, (cell, (label, color, hatch)) in enumerate(_FACTORIAL_STYLE.items()):
+                x, y, err, n = [], [], [], []
+                for m_i, method in enumerate(methods):
+                    rec = cells[
+                        (cells["env"] == env)
+                        & (cells["method"] == method)
+                        & (cells["w_lt1"] == cell[0])
+                        & (cells["policy"] == cell[1])
+                    ]
+                    if rec.empty:
+                        continue
+                    x.append(m_i + (k - 1.5) * width)
+                    y.append(float(rec[f"{q}_mean"].iloc[0]))
+                    err.append(np.nan_to_num(float(rec[f"{q}_std"].iloc[0])))
+                    n.append(int(rec["n_seeds"].iloc[0]))
+                ax.bar(
+                    x,
+                    y,
+                    width,
+                    yerr=err,
+                    capsize=2,
+                    color=color,
+                    hatch=hatch,
+                    edgecolor="black",
+                    linewidth=0.5,
+                    label=label,
+                )
+                for xi, ni in zip(x, n, strict=True):
+                    ax.text(xi, 0.02, str(ni), ha="center", fontsize=6, color="white")
+            ax.set_xticks(range(len(methods)), [m.upper() for m in methods])
+            ax.set_ylim(0, 1.08)
+            name = "Q_s5" if q == "q_s5" else "Q_e5"
+            ax.set_ylabel(name)
+            ax.set_title(f"{ENV_LABELS.get(env, env)}: {name}", fontsize=9)
+            ax.grid(axis="y", alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=7)
+    fig.tight_layout(rect=(0, 0, 1, 0.9 if len(envs) == 1 else 0.94))
     return _save(fig, path)
 
 

@@ -26,7 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from codesign.experiments.config import (
-    TABLE1_ROWS,
+    DESIGN_KINDS,
+    DESIGN_ROWS,
     ExperimentConfig,
     experiment_config,
 )
@@ -219,7 +220,7 @@ def _training_units(
 
 def _ordered_variants(config: ExperimentConfig) -> list[str]:
     # The selected variants first (their order), then the ones Table I rows need.
-    extra = [TABLE1_ROWS[r].variant for r in config.rows]
+    extra = [DESIGN_ROWS[r].variant for r in config.rows]
     return list(dict.fromkeys([*config.variants, *extra]))
 
 
@@ -235,7 +236,8 @@ def plan_experiment(
     """The units of an experiment (nothing is run or written).
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``, or a ready
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
+            ``"factorial"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
         preset, envs, seeds, variants, rows: See
             :func:`~codesign.experiments.config.experiment_config`.
@@ -245,7 +247,10 @@ def plan_experiment(
         policy; table1 (and fig7, its MTBO w < 1, β = 1 row) has optimiser runs on the
         ``rob1-pert1`` (w < 1) or ``rob0-pert1`` (w = 1) policy of the same seed;
         retest adds, after all of table1's units, one
-        :class:`~codesign.experiments.units.RetestUnit` per optimiser run.
+        :class:`~codesign.experiments.units.RetestUnit` per optimiser run; factorial
+        is retest's plan for its rows (by default
+        :data:`~codesign.experiments.config.FACTORIAL_PLAN_ROWS`, whose off-paper
+        rows optimise with the other policy).
     """
     if isinstance(kind, ExperimentConfig):
         if any(a is not None for a in (envs, seeds, variants, rows)):
@@ -258,7 +263,7 @@ def plan_experiment(
     if config.kind in ("fig5", "fig6"):
         train = _training_units(config, set(config.variants))
     else:
-        train = _training_units(config, {TABLE1_ROWS[r].variant for r in config.rows})
+        train = _training_units(config, {DESIGN_ROWS[r].variant for r in config.rows})
     units: list[Unit] = list(train.values())
     if config.kind == "fig6":
         for env_id in config.envs:
@@ -277,14 +282,14 @@ def plan_experiment(
                                 train_frames=train[tkey].ppo.total_frames,
                             )
                         )
-    elif config.kind in ("table1", "fig7", "retest"):
+    elif config.kind in DESIGN_KINDS:
         from codesign.experiments.design import PAPER_SETTINGS
 
         d = config.design
         retests: list[Unit] = []
         for env_id in config.envs:
             for row_name in config.rows:
-                row = TABLE1_ROWS[row_name]
+                row = DESIGN_ROWS[row_name]
                 for seed in config.seeds:
                     tkey = train_key(env_id, row.variant, seed)
                     run = DesignUnit(
@@ -300,7 +305,7 @@ def plan_experiment(
                         method_config=d.method_configs.get(row.method),
                     )
                     units.append(run)
-                    if config.kind == "retest":
+                    if config.kind in ("retest", "factorial"):
                         retests.append(
                             RetestUnit(
                                 env_id=env_id,

@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from codesign._io import atomic_write_json, git_revision, package_versions
-from codesign.experiments.config import TABLE1_ROWS, short_name
+from codesign.experiments.config import DESIGN_ROWS, short_name
 
 __all__ = [
     "RETEST_SEED_OFFSET",
@@ -416,11 +416,11 @@ class DesignUnit(Unit):
 
     @property
     def method(self) -> str:
-        return TABLE1_ROWS[self.row].method
+        return DESIGN_ROWS[self.row].method
 
     @property
     def beta(self) -> float:
-        return TABLE1_ROWS[self.row].beta
+        return DESIGN_ROWS[self.row].beta
 
     @property
     def key(self) -> str:  # type: ignore[override]

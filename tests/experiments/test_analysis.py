@@ -329,3 +329,88 @@ def test_table1_from_retests(tmp_path: Path) -> None:
     assert _cell(analysis.table1(root), "mtbo_wlt1_b1")["n_seeds"] == 3
     with pytest.raises(ValueError, match="test must be"):
         analysis.table1_seeds(root, test="best")
+
+
+# -- Claim (a) as a 2 x 2 factorial (w x policy) ---------------------------------------
+def _factorial_seeds() -> pd.DataFrame:
+    """Hand-made per-seed Q_e5 / Q_s5 of GA's four factorial cells on VPush: seeds
+    0-2, the off-paper (w < 1, rob0-pert1) cell missing seed 2 and a partial seed 3."""
+    q_e5 = {
+        "ga_wlt1_b1": [0.80, 0.90, 0.70],  # w < 1, rob1-pert1
+        "ga_w1_b1": [0.90, 0.90, 0.80],  # w = 1, rob0-pert1
+        "ga_wlt1_b1_rob0": [0.70, 0.80],  # w < 1, rob0-pert1
+        "ga_w1_b1_rob1": [0.95, 0.85, 0.85],  # w = 1, rob1-pert1
+    }
+    rows = [
+        dict(env="VPush", row=row, seed=s, complete=True, q_e5=v, q_s5=v / 2)
+        for row, vals in q_e5.items()
+        for s, v in enumerate(vals)
+    ]
+    rows.append(
+        dict(env="VPush", row="ga_w1_b1", seed=3, complete=False, q_e5=0.0, q_s5=0.0)
+    )
+    return pd.DataFrame(rows)
+
+
+def test_factorial_cells_and_contrasts_equal_hand_computed() -> None:
+    per_seed = _factorial_seeds()
+    cells = analysis.factorial_cells("unused", per_seed=per_seed)
+    assert list(cells["method"]) == ["ga"] * 4  # MTBO and BO: no data, no rows
+    c = cells.set_index(["w_lt1", "policy"])
+    assert c.loc[(True, "rob0-pert1"), "n_seeds"] == 2
+    assert c.loc[(False, "rob0-pert1"), "seeds"] == [0, 1, 2]  # partial seed 3 out
+    assert c.loc[(False, "rob1-pert1"), "q_e5_mean"] == pytest.approx(2.65 / 3)
+    assert c.loc[(True, "rob1-pert1"), "q_s5_mean"] == pytest.approx(0.4)
+
+    eff = analysis.claim_a_factorial("unused", per_seed=per_seed, metrics=("q_e5",))
+    e = eff.set_index("contrast")
+    assert set(e.index) == set(analysis.FACTORIAL_CONTRASTS)
+    # objective | rob1-pert1 = (w<1, rob1) - (w=1, rob1) per seed: -0.15, 0.05, -0.15.
+    d = np.array([-0.15, 0.05, -0.15])
+    row = e.loc["objective | rob1-pert1"]
+    assert row["n"] == 3 and row["diff"] == pytest.approx(d.mean())
+    assert row["diff_std"] == pytest.approx(d.std(ddof=1))
+    t = d.mean() / (d.std(ddof=1) / math.sqrt(3))
+    assert row["t"] == pytest.approx(t)
+    assert row["p"] == pytest.approx(2 * stats_t_sf(abs(t), 2))
+    # objective | rob0-pert1 over the two seeds with both cells: -0.2, -0.1.
+    assert e.loc["objective | rob0-pert1", "n"] == 2
+    assert e.loc["objective | rob0-pert1", "diff"] == pytest.approx(-0.15)
+    # policy | w=1: 0.05, -0.05, 0.05; the paper's contrast: -0.1, 0, -0.1.
+    assert e.loc["policy | w=1", "diff"] == pytest.approx(0.05 / 3)
+    assert e.loc["paper's contrast", "diff"] == pytest.approx(-0.2 / 3)
+    # Main effects: each side the per-seed mean of its two cells, seeds 0-1 only.
+    # objective: seed 0 (0.8+0.7)/2 - (0.95+0.9)/2 = -0.175; seed 1 -0.025.
+    assert e.loc["objective (main)", "n"] == 2
+    assert e.loc["objective (main)", "diff"] == pytest.approx(-0.1)
+    # policy: seed 0 (0.8+0.95)/2 - (0.7+0.9)/2 = 0.075; seed 1 0.025.
+    assert e.loc["policy (main)", "diff"] == pytest.approx(0.05)
+    # A contrast without spread has no test.
+    flat = per_seed.copy()
+    flat.loc[flat["row"] == "ga_w1_b1_rob1", "q_e5"] = (
+        flat.loc[flat["row"] == "ga_wlt1_b1", "q_e5"].to_numpy() + 0.1
+    )
+    e2 = analysis.claim_a_factorial("unused", per_seed=flat, metrics=("q_e5",))
+    r2 = e2.set_index("contrast").loc["objective | rob1-pert1"]
+    assert r2["diff"] == pytest.approx(-0.1) and math.isnan(r2["p"])
+
+
+def stats_t_sf(x: float, df: int) -> float:
+    from scipy import stats
+
+    return float(stats.t.sf(x, df))
+
+
+def test_table1_shows_the_paper_rows_unless_asked(tmp_path: Path) -> None:
+    root = make_tree(tmp_path / "results")
+    src = root / "table1" / "VPush" / "bo_w1_b1"
+    dst = root / "table1" / "VPush" / "bo_w1_b1_rob1"
+    dst.mkdir()
+    for f in src.iterdir():
+        (dst / f.name).write_bytes(f.read_bytes())
+    t = analysis.table1(root)
+    assert list(dict.fromkeys(t["row"])) == [r.name for r in paper.PAPER_ROWS]
+    t2 = analysis.table1(root, rows=["bo_w1_b1", "bo_w1_b1_rob1"])
+    a, b = _cell(t2, "bo_w1_b1"), _cell(t2, "bo_w1_b1_rob1")
+    assert b["n_seeds"] == a["n_seeds"] > 0 and b["q_e5_mean"] == a["q_e5_mean"]
+    assert math.isnan(b["paper_q_e5_mean"])  # not a paper row

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 from PIL import Image
 from results_tree import make_tree, write_result
@@ -49,13 +50,25 @@ def test_fig5_fig6_table1_write_pngs(tree: Path, tmp_path: Path) -> None:
     curves = analysis.fig6_curves(tree)
     _png_ok(figures.plot_fig6(curves, tmp_path / "fig6c.png", envs=["VPush", "Catch"]))
     _png_ok(figures.plot_table1(tree, tmp_path / "table1.png"))
+    # The claim (a) factorial from per-seed values (GA, the four cells).
+    per_seed = pd.DataFrame(
+        [
+            dict(env=env, row=row, seed=s, complete=True, q_s5=0.5 + 0.1 * s, q_e5=0.8)
+            for env in ("Catch", "VPush")
+            for row in ("ga_wlt1_b1", "ga_w1_b1", "ga_wlt1_b1_rob0", "ga_w1_b1_rob1")
+            for s in range(3)
+        ]
+    )
+    cells = analysis.factorial_cells(tree, per_seed=per_seed)
+    assert len(cells) == 8
+    _png_ok(figures.plot_factorial(cells, tmp_path / "factorial.png"))
     with pytest.raises(ValueError, match="bands"):
         figures.plot_fig5(tree, tmp_path / "x.png", bands="some")
 
 
 def test_figures_of_an_empty_tree_say_no_data(tmp_path: Path) -> None:
     plots = (figures.plot_fig5, figures.plot_fig6, figures.plot_fig7)
-    for plot in (*plots, figures.plot_table1):
+    for plot in (*plots, figures.plot_table1, figures.plot_factorial):
         _png_ok(plot(tmp_path, tmp_path / f"{plot.__name__}.png"))
     md = figures.table1_markdown(tmp_path)
     assert md.count("missing") == len(paper.PAPER_ROWS) and "paper 1140" in md

@@ -43,6 +43,8 @@ ROWS = (
     "ga_wlt1_b1",
     "ga_w1_b1",
 )
+#: The factorial's GA cells (the cheapest method): two Table I rows, two off-paper.
+GA_FACTORIAL = ("ga_wlt1_b1", "ga_w1_b1", "ga_wlt1_b1_rob0", "ga_w1_b1_rob1")
 WALL = {"wall_time", "fps", "wall_time_s"}
 
 
@@ -95,6 +97,9 @@ def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     reports["fig5"] = cli("fig5", *SMOKE, "--root", str(root))
     reports["fig6"] = cli("fig6", *SMOKE, "--root", str(root))
     reports["retest"] = cli("retest", *SMOKE, "--root", str(root))
+    reports["factorial"] = cli(
+        "factorial", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
+    )
     return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
 
 
@@ -167,8 +172,9 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
 def test_rerun_does_no_work(tree: dict) -> None:
     root = tree["root"]
     before = snapshot(root)
-    for kind in ("fig5", "fig6", "table1", "fig7", "retest"):
-        report = run_experiment(kind, "smoke", **SEL, root=root, progress=False)
+    for kind in ("fig5", "fig6", "table1", "fig7", "retest", "factorial"):
+        rows = {"rows": GA_FACTORIAL} if kind == "factorial" else {}
+        report = run_experiment(kind, "smoke", **SEL, **rows, root=root, progress=False)
         assert report.ran == [] and report.ok
         assert len(report.skipped) == len(report.units) > 0
     assert snapshot(root) == before
@@ -197,6 +203,36 @@ def test_a_fig6_point_is_the_model_card_protocol(tree: dict) -> None:
     card = random_pair_success(policy, 3, seed=0, sigma=0.5)
     assert card.rate == point["success_rate"]
     assert card.robustness == pytest.approx(sum(point["robustness"]) / 3, abs=1e-12)
+
+
+def test_factorial_runs_the_off_paper_cells_and_reuses_table1(tree: dict) -> None:
+    root, report = tree["root"], tree["reports"]["factorial"]
+    assert not report["failed"] and not report["blocked"]
+    off = ("ga_wlt1_b1_rob0", "ga_w1_b1_rob1")
+    assert sorted(report["ran"]) == sorted(
+        f"{k}/VPush/{r}/seed0" for k in ("table1", "retest") for r in off
+    )
+    # The paper's two GA rows are Table I's units (and retests): reused, not rerun.
+    assert {f"table1/VPush/{r}/seed0" for r in GA_FACTORIAL[:2]} <= set(
+        report["skipped"]
+    )
+    for row, w_lt1, policy in (
+        ("ga_wlt1_b1_rob0", True, "rob0-pert1"),
+        ("ga_w1_b1_rob1", False, "rob1-pert1"),
+    ):
+        result = OptimizationResult.load(root / f"table1/VPush/{row}/seed0.json")
+        assert result.method == "ga" and result.finished
+        assert (result.problem["w"] < 1) == w_lt1
+        assert result.problem["policy_source"] == f"fig5/VPush/{policy}/seed0/policy.pt"
+        data = json.loads((root / f"retest/VPush/{row}/seed0.json").read_text())
+        assert data["complete"] and data["unit"]["n"] == 4
+    # Seeds pair the cells: the off-paper (w = 1, rob1-pert1) run shares the paper's
+    # (w < 1, rob1-pert1) policy and seed, so GA's seeded first population is the
+    # same; only the objective differs.
+    a = OptimizationResult.load(root / "table1/VPush/ga_wlt1_b1/seed0.json")
+    b = OptimizationResult.load(root / "table1/VPush/ga_w1_b1_rob1/seed0.json")
+    assert a.iterations[0].designs == b.iterations[0].designs
+    assert b.problem["w"] == 1.0 and a.problem["w"] < 1
 
 
 def test_retest_tests_the_first_and_last_five_designs(tree: dict) -> None:

@@ -13,6 +13,7 @@ from codesign.experiments import (
     RetestUnit,
     SweepSettings,
     SweepUnit,
+    Table1Row,
     TrainingSettings,
     TrainUnit,
     experiment_config,
@@ -36,6 +37,7 @@ from codesign.experiments.units import UnitConfigError
         (("table1", "smoke"), {"rows": ["sgd_w1_b1"]}, "unknown rows"),
         (("fig7", "smoke"), {"rows": ["ga_w1_b1"]}, "fig7 reads the Table I rows"),
         (("table1", "smoke"), {"rows": []}, "rows is empty"),
+        (("factorial", "smoke"), {"rows": ["ga_w1_b1_rob2"]}, "unknown rows"),
         (("fig6", "smoke"), {"variants": []}, "variants is empty"),
     ],
 )
@@ -53,6 +55,8 @@ def test_settings_validate() -> None:
         TrainingSettings(overrides={"seed": 3})
     with pytest.raises(ValueError, match="unknown PPO preset"):
         TrainingSettings(ppo_preset="tiny")
+    with pytest.raises(ValueError, match="unknown policy variant 'rob2'"):
+        Table1Row("ga", True, 1.0, policy="rob2")
 
 
 def test_presets_hold_the_paper_budgets() -> None:
@@ -134,6 +138,24 @@ def test_plans_have_their_units_and_dependencies() -> None:
         assert u.key == f"retest/VPush/{u.row}/seed{u.seed}"
     paper_retest = plan_experiment("retest", "paper", envs=["Catch"], seeds=[0])
     assert {u.n for u in paper_retest.units if isinstance(u, RetestUnit)} == {400}
+
+    # factorial: per method at beta = 1, the two paper rows (Table I's own units)
+    # and two off-paper rows pairing each w with the other policy; all retested.
+    fact = plan_experiment("factorial", "smoke", seeds=[0])
+    fruns = {u.row: u for u in fact.units if isinstance(u, DesignUnit)}
+    assert len(fruns) == 12
+    t1 = {u.key: u for u in plan_experiment("table1", "smoke", seeds=[0]).units}
+    for row, u in fruns.items():
+        policy = "rob1-pert1" if row.endswith(("_wlt1_b1", "_rob1")) else "rob0-pert1"
+        assert u.deps == (f"fig5/VPush/{policy}/seed0",), row
+        assert (u.w < 1) == ("_wlt1_" in row) and u.beta == 1.0
+        if u.key in t1:  # a paper row: the same unit as Table I's
+            assert u.describe() == t1[u.key].describe()
+    assert set(fruns) - {u.row for u in t1.values() if isinstance(u, DesignUnit)} == {
+        f"{m}_{c}" for m in ("mtbo", "bo", "ga") for c in ("wlt1_b1_rob0", "w1_b1_rob1")
+    }
+    ftests = [u for u in fact.units if isinstance(u, RetestUnit)]
+    assert {u.row for u in ftests} == set(fruns) and {u.n for u in ftests} == {4}
 
     paper = plan_experiment("fig6", "paper")
     assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
