@@ -962,8 +962,8 @@ def claim_a_factorial(
     Seeds pair the cells: the same seed index is the same training seed and the same
     test rollout seeds (for the objective effect at a fixed policy, the same policy
     too). Each contrast is the per-seed difference over the seeds that have all the
-    cells it needs, tested with a two-sided paired t-test (H0: no effect). The plan
-    was fixed before the off-paper runs were made (``docs/results-schema.md``).
+    cells it needs, tested with a two-sided paired t-test (H0: no effect). The
+    contrasts and the test were fixed before any off-paper result existed.
 
     Returns:
         One row per (method, env, metric, contrast) where the method has a run:
