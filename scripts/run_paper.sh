@@ -24,9 +24,9 @@ for env in VPush Catch; do
     >> "results/logs/retest-$env.json" 2>> "results/logs/retest-$env.log"
   echo "$(date '+%F %T') end retest $env rc=$?"
 done
-# Claim (a) as w x policy (the factorial's off-paper rows and their retests), cheapest
-# method first so that whole 2 x 2 sets finish early.
-for m in ga bo mtbo; do
+# Claim (a) as w x policy (the factorial's off-paper rows and their retests): GA (the
+# cheapest), then MTBO (the paper's method), then BO; whole 2 x 2 sets finish in turn.
+for m in ga mtbo bo; do
   echo "$(date '+%F %T') start factorial $m"
   codesign experiment factorial --preset paper --env Catch VPush \
     --rows "${m}_wlt1_b1" "${m}_w1_b1" "${m}_wlt1_b1_rob0" "${m}_w1_b1_rob1" --quiet \
