@@ -52,6 +52,7 @@ import pandas as pd
 from scipy import stats
 
 from codesign.bo import OptimizationResult
+from codesign.experiments.config import FACTORIAL_METHODS, factorial_rows
 from codesign.experiments.paper import (
     PAPER_ENVS,
     PAPER_N_ROLL,
@@ -850,16 +851,6 @@ def claim_a(
     return pd.DataFrame(out)
 
 
-def _factorial_rows(method: str) -> dict[tuple[bool, str], str]:
-    """The factorial's cells of a method (β = 1): (w < 1?, policy variant) -> row."""
-    return {
-        (True, "rob1-pert1"): f"{method}_wlt1_b1",
-        (False, "rob0-pert1"): f"{method}_w1_b1",
-        (True, "rob0-pert1"): f"{method}_wlt1_b1_rob0",
-        (False, "rob1-pert1"): f"{method}_w1_b1_rob1",
-    }
-
-
 def _factorial_frame(
     root: str | Path,
     envs: Iterable[str] | None,
@@ -897,9 +888,9 @@ def factorial_cells(
     """
     done = _factorial_frame(root, envs, test, per_seed)
     out = []
-    for method in ("mtbo", "bo", "ga"):
+    for method in FACTORIAL_METHODS:
         for env in sorted(set(done["env"]), key=_env_key):
-            for (w_lt1, policy), row in _factorial_rows(method).items():
+            for (w_lt1, policy), row in factorial_rows(method).items():
                 cell = done[(done["env"] == env) & (done["row"] == row)]
                 if cell.empty:
                     continue
@@ -973,8 +964,8 @@ def claim_a_factorial(
     """
     done = _factorial_frame(root, envs, test, per_seed)
     out = []
-    for method in ("mtbo", "bo", "ga"):
-        rows = _factorial_rows(method)
+    for method in FACTORIAL_METHODS:
+        rows = factorial_rows(method)
         for env in sorted(set(done["env"]), key=_env_key):
             here = done[done["env"] == env]
             if not here["row"].isin(list(rows.values())).any():

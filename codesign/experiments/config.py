@@ -42,6 +42,7 @@ from typing import Any
 __all__ = [
     "DESIGN_KINDS",
     "DESIGN_ROWS",
+    "FACTORIAL_METHODS",
     "FACTORIAL_PLAN_ROWS",
     "FACTORIAL_ROWS",
     "FIG5_FRAMES",
@@ -59,6 +60,7 @@ __all__ = [
     "TrainingSettings",
     "Variant",
     "experiment_config",
+    "factorial_rows",
     "short_name",
 ]
 
@@ -154,12 +156,26 @@ FACTORIAL_ROWS: dict[str, Table1Row] = {
 #: Every optimiser row the runner knows: Table I's and the factorial's.
 DESIGN_ROWS: dict[str, Table1Row] = {**TABLE1_ROWS, **FACTORIAL_ROWS}
 
+#: The factorial's methods, in plan order.
+FACTORIAL_METHODS: tuple[str, ...] = tuple(
+    dict.fromkeys(r.method for r in FACTORIAL_ROWS.values())
+)
+
+
+def factorial_rows(method: str) -> dict[tuple[bool, str], str]:
+    """A method's four factorial cells, (w < 1?, policy variant) -> row name: its
+    β = 1 rows of :data:`DESIGN_ROWS` (Table I's two, then the two off-paper ones)."""
+    return {
+        (r.w_lt1, r.variant): name
+        for name, r in DESIGN_ROWS.items()
+        if r.method == method and r.beta == 1.0
+    }
+
+
 #: The factorial kind's default rows: per method, the paper's β = 1 rows and the two
 #: off-paper ones (the paper rows' units are Table I's: the same keys and files).
 FACTORIAL_PLAN_ROWS: tuple[str, ...] = tuple(
-    name
-    for m in ("mtbo", "bo", "ga")
-    for name in (f"{m}_wlt1_b1", f"{m}_w1_b1", f"{m}_wlt1_b1_rob0", f"{m}_w1_b1_rob1")
+    name for m in FACTORIAL_METHODS for name in factorial_rows(m).values()
 )
 
 #: Fig. 7 draws d_i* of the MTBO (w < 1, β = 1) runs of Table I.

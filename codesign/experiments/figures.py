@@ -26,6 +26,7 @@ from matplotlib.figure import Figure
 
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.experiments import analysis
+from codesign.experiments.config import FACTORIAL_METHODS
 from codesign.experiments.paper import (
     ENV_LABELS,
     PAPER_ENV_IDS,
@@ -368,7 +369,7 @@ def plot_factorial(
         _no_data(axes[0][0], "no factorial runs yet (codesign experiment factorial)")
         return _save(fig, path)
     envs = _env_order(cells["env"])
-    methods = [m for m in ("mtbo", "bo", "ga") if m in set(cells["method"])]
+    methods = [m for m in FACTORIAL_METHODS if m in set(cells["method"])]
     fig, axes = _subplots(len(envs), 2, (4.2 + 1.6 * len(methods), 2.9 * len(envs)))
     width = 0.2
     for i, env in enumerate(envs):
