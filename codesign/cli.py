@@ -7,8 +7,8 @@ Subcommands (``codesign <cmd> --help`` for each):
 * ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair;
 * ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
 * ``ship RUN --name NAME``: copy a trained policy into the package with a model card;
-* ``experiment fig5|fig6|table1|fig7|retest|factorial``: run (or resume) the paper's
-  evaluation into a results tree, on a local process pool or on Ray.
+* ``experiment fig5|fig6|table1|fig7|retest|factorial|stress``: run (or resume) the
+  paper's evaluation into a results tree, on a local process pool or on Ray.
 
 The CLI holds no logic of its own: it parses, calls the library, and prints.
 """
@@ -351,10 +351,13 @@ def build_parser() -> argparse.ArgumentParser:
         "the Table I units and tests their first and last five d_i* with 400 "
         "rollouts each (smoke: 4) instead of 25; factorial runs and retests, per "
         "method at beta = 1, the paper's w < 1 and w = 1 rows and two off-paper rows "
-        "that pair each w with the other policy (claim (a) as w x policy).",
+        "that pair each w with the other policy (claim (a) as w x policy); stress "
+        "adds to the factorial the Q_e5 of every run at other disturbances (sigma "
+        "0 and the top of the env's Fig. 6 sweep), with the retest's rollouts.",
     )
     p.add_argument(
-        "kind", choices=["fig5", "fig6", "table1", "fig7", "retest", "factorial"]
+        "kind",
+        choices=["fig5", "fig6", "table1", "fig7", "retest", "factorial", "stress"],
     )
     p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
     p.add_argument("--env", nargs="+", help="environments (default: the preset's)")
@@ -368,8 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--rows",
         nargs="+",
-        help="table1/retest/factorial rows: mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 "
-        "bo_wlt1_b1 bo_w1_b1 ga_wlt1_b1 ga_w1_b1, and the factorial's off-paper "
+        help="table1/retest/factorial/stress rows: mtbo_wlt1_b0 mtbo_wlt1_b1 "
+        "mtbo_w1_b1 bo_wlt1_b1 bo_w1_b1 ga_wlt1_b1 ga_w1_b1, and the factorial's "
+        "off-paper "
         "<method>_wlt1_b1_rob0 <method>_w1_b1_rob1 (default: the kind's)",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])

@@ -971,37 +971,260 @@ def claim_a_factorial(
             if not here["row"].isin(list(rows.values())).any():
                 continue  # the method has no factorial run on this env
             for metric in metrics:
-                by_cell = {
-                    cell: here[here["row"] == row].set_index("seed")[metric]
-                    for cell, row in rows.items()
-                }
-                for name, (plus, minus) in FACTORIAL_CONTRASTS.items():
-                    need = [by_cell[c] for c in (*plus, *minus)]
-                    seeds = sorted(set.intersection(*(set(x.index) for x in need)))
-                    d = np.array(
-                        [
-                            np.mean([float(by_cell[c][s]) for c in plus])
-                            - np.mean([float(by_cell[c][s]) for c in minus])
-                            for s in seeds
-                        ],
-                        dtype=float,
+                for name in FACTORIAL_CONTRASTS:
+                    d = _contrast_by_seed(here, method, metric, name)
+                    out.append(
+                        dict(
+                            method=method,
+                            env=env,
+                            metric=metric,
+                            contrast=name,
+                            **_paired(np.array(list(d.values()), dtype=float)),
+                        )
                     )
-                    rec: dict[str, Any] = dict(
+    cols = ["method", "env", "metric", "contrast", "n", "diff", "diff_std", "t", "p"]
+    return pd.DataFrame(out, columns=cols)
+
+
+# =====================================================================================
+# Stress: Q_e5 of the factorial's runs against the test disturbance
+# =====================================================================================
+def stress_seeds(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    with_retest: bool = True,
+) -> pd.DataFrame:
+    """Per-seed Q_e5 of every run at each tested σ_ε.
+
+    The points are the ``stress`` kind's
+    (:class:`~codesign.experiments.units.StressUnit`: the d_i* of the last five
+    iterations tested at a σ_ε of its own) and, with ``with_retest``, the retests'
+    Q_e5 at the run's own σ_ε (the same rollouts, so the same protocol).
+
+    Returns:
+        Columns ``env``, ``row``, ``seed``, ``sigma``, ``source`` (``"stress"`` or
+        ``"retest"``), ``complete``, ``n`` (rollouts a design), ``n_designs``,
+        ``q_e5`` (NaN while partial). Sorted by env, row, seed and σ_ε.
+    """
+    root = Path(root)
+    out: list[dict[str, Any]] = []
+    for env in _envs(root, "stress", envs):
+        base = root / "stress" / env
+        for row in _cells(base, [r.name for r in PAPER_ROWS]):
+            for seed_dir in _subdirs(base / row):
+                seed = _seed_of(seed_dir.name)
+                if seed is None:
+                    continue
+                for path in sorted(seed_dir.glob("sigma*.json")):
+                    data = _read_json(path)
+                    if data is None or not _SIGMA_RE.match(path.name):
+                        continue
+                    done = bool(data.get("complete"))
+                    out.append(
+                        dict(
+                            env=env,
+                            row=row,
+                            seed=seed,
+                            sigma=float(data["unit"]["sigma"]),
+                            source="stress",
+                            complete=done,
+                            n=data["unit"].get("n"),
+                            n_designs=len(data.get("designs", [])),
+                            q_e5=float(data["q_e5"]) if done else math.nan,
+                        )
+                    )
+    if with_retest:
+        re_ = retest_seeds(root, envs=envs)
+        for r in re_.itertuples(index=False):
+            data = _read_json(root / "retest" / r.env / r.row / f"seed{r.seed}.json")
+            sigma = data.get("sigma") if data else None
+            if sigma is None:
+                continue
+            out.append(
+                dict(
+                    env=r.env,
+                    row=r.row,
+                    seed=int(r.seed),
+                    sigma=float(sigma),
+                    source="retest",
+                    complete=bool(r.complete),
+                    n=r.n,
+                    n_designs=r.n_designs,
+                    q_e5=float(r.q_e5),
+                )
+            )
+    cols = ["env", "row", "seed", "sigma", "source", "complete", "n", "n_designs"]
+    frame = pd.DataFrame(out, columns=[*cols, "q_e5"])
+    if frame.empty:
+        return frame
+    frame["_env"] = frame["env"].map(_env_key)
+    frame = frame.sort_values(["_env", "row", "seed", "sigma"], kind="stable")
+    return frame.drop(columns="_env").reset_index(drop=True)
+
+
+def _at_sigma(per_seed: pd.DataFrame, sigma: float) -> pd.DataFrame:
+    """The complete points of one σ_ε (to 2 decimals, as the files name them)."""
+    at = per_seed[(per_seed["sigma"] - sigma).abs() < 5e-3]
+    return at.loc[at["complete"].astype(bool)]
+
+
+def stress_cells(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    per_seed: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """The factorial's cells (:func:`factorial_cells`) at each tested σ_ε: Q_e5.
+
+    Returns:
+        One row per (method, env, sigma, w_lt1, policy) with data: ``row``,
+        ``n_seeds``, ``seeds``, ``q_e5_mean``, ``q_e5_std``, ``q_e5_se``.
+    """
+    if per_seed is None:
+        per_seed = stress_seeds(root, envs=envs)
+    out = []
+    sigmas = sorted(set(per_seed["sigma"]))
+    for method in FACTORIAL_METHODS:
+        for env in sorted(set(per_seed["env"]), key=_env_key):
+            for sigma in sigmas:
+                at = _at_sigma(per_seed[per_seed["env"] == env], sigma)
+                for (w_lt1, policy), row in factorial_rows(method).items():
+                    cell = at[at["row"] == row]
+                    if cell.empty:
+                        continue
+                    mean, std = _mean_std(cell["q_e5"].to_numpy(dtype=float))
+                    out.append(
+                        dict(
+                            method=method,
+                            env=env,
+                            sigma=float(sigma),
+                            w_lt1=w_lt1,
+                            policy=policy,
+                            row=row,
+                            n_seeds=len(cell),
+                            seeds=sorted(int(s) for s in cell["seed"]),
+                            q_e5_mean=mean,
+                            q_e5_std=std,
+                            q_e5_se=std / math.sqrt(len(cell)),
+                        )
+                    )
+    cols = ["method", "env", "sigma", "w_lt1", "policy", "row", "n_seeds", "seeds"]
+    return pd.DataFrame(out, columns=[*cols, "q_e5_mean", "q_e5_std", "q_e5_se"])
+
+
+def _paired(d: np.ndarray) -> dict[str, float]:
+    """Mean, std and the two-sided paired t-test of per-seed differences."""
+    rec = dict(
+        n=d.size,
+        diff=float(d.mean()) if d.size else math.nan,
+        diff_std=float(np.std(d, ddof=1)) if d.size > 1 else math.nan,
+        t=math.nan,
+        p=math.nan,
+    )
+    if d.size > 1 and np.ptp(d) > 1e-12:  # not float noise
+        res = stats.ttest_1samp(d, 0.0)
+        rec["t"], rec["p"] = float(res.statistic), float(res.pvalue)
+    return rec
+
+
+def _contrast_by_seed(
+    here: pd.DataFrame, method: str, metric: str, contrast: str
+) -> dict[int, float]:
+    """Per seed, one factorial contrast of ``metric`` over the seeds with all the
+    cells it needs (``here``: one env's complete runs)."""
+    rows = factorial_rows(method)
+    plus, minus = FACTORIAL_CONTRASTS[contrast]
+    by_cell = {
+        cell: here[here["row"] == rows[cell]].set_index("seed")[metric]
+        for cell in (*plus, *minus)
+    }
+    seeds = sorted(set.intersection(*(set(x.index) for x in by_cell.values())))
+    return {
+        int(s): float(
+            np.mean([float(by_cell[c][s]) for c in plus])
+            - np.mean([float(by_cell[c][s]) for c in minus])
+        )
+        for s in seeds
+    }
+
+
+def claim_a_stress(
+    root: str | Path,
+    *,
+    envs: Iterable[str] | None = None,
+    per_seed: pd.DataFrame | None = None,
+    reference_sigma: float | None = None,
+) -> pd.DataFrame:
+    """The factorial's contrasts on Q_e5 at each tested σ_ε, and how the objective's
+    main effect changes from the training σ_ε.
+
+    At each σ_ε, every :data:`FACTORIAL_CONTRASTS` contrast as in
+    :func:`claim_a_factorial` (per-seed differences, two-sided paired t-test). At each
+    other σ_ε also ``"objective (main): change"``: per seed, the objective's main
+    effect there minus at ``reference_sigma``, with the same test (H0: the caging
+    term's effect does not depend on the disturbance). These were fixed before any
+    stress result existed.
+
+    Args:
+        root: The results tree.
+        envs: Environments (default: every one with stress results).
+        per_seed: A :func:`stress_seeds` frame to use instead of reading ``root``.
+        reference_sigma: The σ_ε the change is measured from (default: the runs'
+            own, i.e. the retests' σ_ε per env).
+
+    Returns:
+        One row per (method, env, sigma, contrast) where the method has a run:
+        ``n``, ``diff``, ``diff_std``, ``t``, ``p``.
+    """
+    if per_seed is None:
+        per_seed = stress_seeds(root, envs=envs)
+    out = []
+    for env in sorted(set(per_seed["env"]), key=_env_key):
+        env_pts = per_seed[per_seed["env"] == env]
+        ref = reference_sigma
+        if ref is None:
+            own = env_pts.loc[env_pts["source"] == "retest", "sigma"]
+            ref = float(own.iloc[0]) if not own.empty else None
+        for method in FACTORIAL_METHODS:
+            rows = set(factorial_rows(method).values())
+            if not env_pts["row"].isin(rows).any():
+                continue
+            main_ref = (
+                _contrast_by_seed(
+                    _at_sigma(env_pts, ref), method, "q_e5", "objective (main)"
+                )
+                if ref is not None
+                else {}
+            )
+            for sigma in sorted(set(env_pts["sigma"])):
+                here = _at_sigma(env_pts, sigma)
+                for name in FACTORIAL_CONTRASTS:
+                    d = _contrast_by_seed(here, method, "q_e5", name)
+                    out.append(
+                        dict(
+                            method=method,
+                            env=env,
+                            sigma=float(sigma),
+                            contrast=name,
+                            **_paired(np.array(list(d.values()), dtype=float)),
+                        )
+                    )
+                if ref is None or abs(sigma - ref) < 5e-3:
+                    continue
+                main = _contrast_by_seed(here, method, "q_e5", "objective (main)")
+                seeds = sorted(set(main) & set(main_ref))
+                change = np.array([main[s] - main_ref[s] for s in seeds], dtype=float)
+                out.append(
+                    dict(
                         method=method,
                         env=env,
-                        metric=metric,
-                        contrast=name,
-                        n=d.size,
-                        diff=float(d.mean()) if d.size else math.nan,
-                        diff_std=float(np.std(d, ddof=1)) if d.size > 1 else math.nan,
-                        t=math.nan,
-                        p=math.nan,
+                        sigma=float(sigma),
+                        contrast="objective (main): change",
+                        **_paired(change),
                     )
-                    if d.size > 1 and np.ptp(d) > 1e-12:  # not float noise
-                        res = stats.ttest_1samp(d, 0.0)
-                        rec["t"], rec["p"] = float(res.statistic), float(res.pvalue)
-                    out.append(rec)
-    cols = ["method", "env", "metric", "contrast", "n", "diff", "diff_std", "t", "p"]
+                )
+    cols = ["method", "env", "sigma", "contrast", "n", "diff", "diff_std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
 
 

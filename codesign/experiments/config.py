@@ -30,7 +30,10 @@ the binomial test noise taken out. ``"factorial"`` separates the two things clai
 changes at once, the objective (w < 1 or w = 1) and the policy (``rob1-pert1`` or
 ``rob0-pert1``): per method at β = 1, the two paper rows plus two off-paper rows
 (:data:`FACTORIAL_ROWS`) that pair each objective with the other policy, every run
-retested like ``"retest"``'s.
+retested like ``"retest"``'s. ``"stress"`` is the factorial's plan plus, for every
+run, its d_i* over the last five iterations tested again at other disturbances
+(:attr:`DesignSettings.stress_sigmas`: by default σ_ε = 0 and the top of the env's
+Fig. 6 sweep, :data:`STRESS_SIGMAS`), with the retest's rollouts: Q_e5 against σ_ε.
 """
 
 from __future__ import annotations
@@ -50,7 +53,9 @@ __all__ = [
     "FIG7_ROWS",
     "KINDS",
     "PRESET_NAMES",
+    "RETEST_KINDS",
     "RETEST_ROLLOUTS",
+    "STRESS_SIGMAS",
     "TABLE1_ROWS",
     "VARIANTS",
     "DesignSettings",
@@ -64,9 +69,19 @@ __all__ = [
     "short_name",
 ]
 
-KINDS: tuple[str, ...] = ("fig5", "fig6", "table1", "fig7", "retest", "factorial")
+KINDS: tuple[str, ...] = (
+    "fig5",
+    "fig6",
+    "table1",
+    "fig7",
+    "retest",
+    "factorial",
+    "stress",
+)
 #: The kinds whose units are optimiser runs (:class:`Table1Row` rows).
-DESIGN_KINDS: tuple[str, ...] = ("table1", "fig7", "retest", "factorial")
+DESIGN_KINDS: tuple[str, ...] = ("table1", "fig7", "retest", "factorial", "stress")
+#: The kinds that retest their runs (``"stress"`` adds its σ_ε points to that).
+RETEST_KINDS: tuple[str, ...] = ("retest", "factorial", "stress")
 PRESET_NAMES: tuple[str, ...] = ("smoke", "paper")
 #: Rollouts per design of the paper preset's retest: binomial standard error ≤ 0.025
 #: (0.018 at a success rate of 0.85) against ≤ 0.1 for the protocol's 25.
@@ -215,6 +230,12 @@ FIG6_SIGMAS: dict[str, tuple[float, ...]] = {
     "codesign/Scoop-v0": _grid(2.4, 0.3),
 }
 
+#: σ_ε of the ``"stress"`` kind's tests: no disturbance and the top of the env's
+#: Fig. 6 sweep (the training σ_ε's point is the retest's).
+STRESS_SIGMAS: dict[str, tuple[float, ...]] = {
+    e: (sigmas[0], sigmas[-1]) for e, sigmas in FIG6_SIGMAS.items()
+}
+
 
 def short_name(env_id: str) -> str:
     """``"codesign/VPush-v0"`` -> ``"VPush"`` (the results tree's ``<Env>``)."""
@@ -361,7 +382,10 @@ class DesignSettings:
             :func:`~codesign.experiments.design.optimize_design`'s default (for MTBO
             the count rule for λ_h).
         retest_rollouts: Rollouts per design of the ``"retest"`` kind's low-noise
-            test of d_i* over the first and the last five iterations, per env id.
+            test of d_i* over the first and the last five iterations, per env id
+            (the ``"stress"`` kind's tests use as many).
+        stress_sigmas: σ_ε values (each ``>= 0``) of the ``"stress"`` kind's tests,
+            per env id.
     """
 
     iterations: dict[str, int] = field(default_factory=dict)
@@ -371,6 +395,7 @@ class DesignSettings:
     method_n_rollouts: dict[str, dict[str, int]] = field(default_factory=dict)
     method_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
     retest_rollouts: dict[str, int] = field(default_factory=dict)
+    stress_sigmas: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("iterations", "n_rollouts", "test_rollouts", "retest_rollouts"):
@@ -378,6 +403,27 @@ class DesignSettings:
             object.__setattr__(self, name, mapping)
             for env_id, value in mapping.items():
                 _check_positive_int(f"{name}[{env_id!r}]", value)
+        stress = {}
+        for env_id, sigmas in self.stress_sigmas.items():
+            values = tuple(sigmas)
+            for v in values:
+                if isinstance(v, bool) or not isinstance(v, int | float):
+                    raise ValueError(
+                        f"stress_sigmas[{env_id!r}] must hold numbers, got {v!r}"
+                    )
+                if not (math.isfinite(v) and v >= 0):
+                    raise ValueError(
+                        f"stress_sigmas[{env_id!r}] must hold finite values >= 0, "
+                        f"got {v!r}"
+                    )
+            keys = [f"{float(v):.2f}" for v in values]
+            if not values or len(set(keys)) != len(keys):
+                raise ValueError(
+                    f"stress_sigmas[{env_id!r}] must be a non-empty list of distinct "
+                    f"values (to 2 decimals), got {list(values)}"
+                )
+            stress[env_id] = tuple(float(v) for v in values)
+        object.__setattr__(self, "stress_sigmas", stress)
         methods = {r.method for r in DESIGN_ROWS.values()}
         for name in ("method_iterations", "method_n_rollouts", "method_configs"):
             mapping = {k: dict(v) for k, v in getattr(self, name).items()}
@@ -423,6 +469,7 @@ class DesignSettings:
             n_rollouts={e: PAPER_SETTINGS[e].n_rollouts for e in env_ids},
             test_rollouts={e: PAPER_SETTINGS[e].test_rollouts for e in env_ids},
             retest_rollouts=dict.fromkeys(env_ids, RETEST_ROLLOUTS),
+            stress_sigmas={e: STRESS_SIGMAS[e] for e in env_ids},
             method_iterations={
                 "bo": only({"codesign/PandaUPush-v0": 30, "codesign/Scoop-v0": 30}),
                 "ga": only({"codesign/PandaUPush-v0": 25, "codesign/Scoop-v0": 20}),
@@ -463,15 +510,18 @@ class ExperimentConfig:
             ``"table1"`` (design optimisation), ``"fig7"`` (the Table I MTBO
             w < 1, β = 1 runs) or ``"retest"`` (the Table I runs and a low-noise
             test of their first and last five d_i*) or ``"factorial"`` (claim (a)
-            as a 2 x 2 design, w x policy, with retests: :data:`FACTORIAL_ROWS`).
+            as a 2 x 2 design, w x policy, with retests: :data:`FACTORIAL_ROWS`)
+            or ``"stress"`` (the factorial's runs and retests, and Q_e5 of every
+            run at the σ_ε of :attr:`DesignSettings.stress_sigmas`).
         preset: The preset it was built from (recorded, not interpreted).
         envs: Environment ids.
         seeds: Non-negative integer seeds; every unit's randomness derives from its
             seed.
         variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6``.
         rows: Optimiser rows (:data:`DESIGN_ROWS`) for ``table1`` / ``fig7`` /
-            ``retest`` / ``factorial``; empty: Table I's seven (for ``fig7``,
-            :data:`FIG7_ROWS`; for ``factorial``, :data:`FACTORIAL_PLAN_ROWS`).
+            ``retest`` / ``factorial`` / ``stress``; empty: Table I's seven (for
+            ``fig7``, :data:`FIG7_ROWS`; for ``factorial`` and ``stress``,
+            :data:`FACTORIAL_PLAN_ROWS`).
         training: The Fig. 5 training budget (shared by every kind).
         sweep: The Fig. 6 budget.
         design: The Table I budget.
@@ -508,9 +558,11 @@ class ExperimentConfig:
             raise ValueError(f"seeds {list(seeds)} repeat a seed")
         object.__setattr__(self, "seeds", seeds)
         if not self.rows:
-            rows = {"fig7": FIG7_ROWS, "factorial": FACTORIAL_PLAN_ROWS}.get(
-                self.kind, tuple(TABLE1_ROWS)
-            )
+            rows = {
+                "fig7": FIG7_ROWS,
+                "factorial": FACTORIAL_PLAN_ROWS,
+                "stress": FACTORIAL_PLAN_ROWS,
+            }.get(self.kind, tuple(TABLE1_ROWS))
             object.__setattr__(self, "rows", rows)
         for name, known in (("variants", VARIANTS), ("rows", DESIGN_ROWS)):
             chosen = tuple(getattr(self, name))
@@ -530,8 +582,10 @@ class ExperimentConfig:
         if self.kind in DESIGN_KINDS:
             for name in ("iterations", "n_rollouts", "test_rollouts"):
                 _check_per_env(f"design.{name}", getattr(self.design, name), envs)
-        if self.kind in ("retest", "factorial"):
+        if self.kind in RETEST_KINDS:
             _check_per_env("design.retest_rollouts", self.design.retest_rollouts, envs)
+        if self.kind == "stress":
+            _check_per_env("design.stress_sigmas", self.design.stress_sigmas, envs)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (the dry-run plan prints it); per-env budgets
@@ -568,6 +622,9 @@ class ExperimentConfig:
                 },
                 "method_configs": dict(self.design.method_configs),
                 "retest_rollouts": mine(self.design.retest_rollouts),
+                "stress_sigmas": {
+                    k: list(v) for k, v in mine(self.design.stress_sigmas).items()
+                },
             },
         }
 
@@ -593,8 +650,8 @@ def experiment_config(
     """The config of an experiment kind from a named preset.
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"`` or
-            ``"factorial"``.
+        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
+            ``"factorial"`` or ``"stress"``.
         preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets) or ``"paper"`` (all four
             envs, seeds 0-4, the paper's budgets; see the module docstring).
         envs: Environments (short names or ids) instead of the preset's.
@@ -602,7 +659,7 @@ def experiment_config(
         variants: Training variants (Fig. 5/6) instead of all four.
         rows: Optimiser rows (:data:`DESIGN_ROWS`) instead of the kind's default
             (Table I's seven; ``fig7`` always uses :data:`FIG7_ROWS`, ``factorial``
-            defaults to :data:`FACTORIAL_PLAN_ROWS`).
+            and ``stress`` default to :data:`FACTORIAL_PLAN_ROWS`).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -633,6 +690,7 @@ def experiment_config(
             n_rollouts=dict.fromkeys(env_ids, 2),
             test_rollouts=dict.fromkeys(env_ids, 2),
             retest_rollouts=dict.fromkeys(env_ids, 4),
+            stress_sigmas={e: STRESS_SIGMAS[e] for e in known},
         )
     else:
         training = TrainingSettings(

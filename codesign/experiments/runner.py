@@ -28,12 +28,14 @@ from typing import Any
 from codesign.experiments.config import (
     DESIGN_KINDS,
     DESIGN_ROWS,
+    RETEST_KINDS,
     ExperimentConfig,
     experiment_config,
 )
 from codesign.experiments.units import (
     DesignUnit,
     RetestUnit,
+    StressUnit,
     SweepUnit,
     TrainUnit,
     Unit,
@@ -237,7 +239,7 @@ def plan_experiment(
 
     Args:
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
-            ``"factorial"``, or a ready
+            ``"factorial"``, ``"stress"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
         preset, envs, seeds, variants, rows: See
             :func:`~codesign.experiments.config.experiment_config`.
@@ -250,7 +252,9 @@ def plan_experiment(
         :class:`~codesign.experiments.units.RetestUnit` per optimiser run; factorial
         is retest's plan for its rows (by default
         :data:`~codesign.experiments.config.FACTORIAL_PLAN_ROWS`, whose off-paper
-        rows optimise with the other policy).
+        rows optimise with the other policy); stress is the factorial's plan plus one
+        :class:`~codesign.experiments.units.StressUnit` per run and σ_ε of
+        ``design.stress_sigmas``.
     """
     if isinstance(kind, ExperimentConfig):
         if any(a is not None for a in (envs, seeds, variants, rows)):
@@ -287,6 +291,7 @@ def plan_experiment(
 
         d = config.design
         retests: list[Unit] = []
+        stress: list[Unit] = []
         for env_id in config.envs:
             for row_name in config.rows:
                 row = DESIGN_ROWS[row_name]
@@ -305,7 +310,7 @@ def plan_experiment(
                         method_config=d.method_configs.get(row.method),
                     )
                     units.append(run)
-                    if config.kind in ("retest", "factorial"):
+                    if config.kind in RETEST_KINDS:
                         retests.append(
                             RetestUnit(
                                 env_id=env_id,
@@ -316,7 +321,20 @@ def plan_experiment(
                                 train_key=tkey,
                             )
                         )
-        units += retests
+                    if config.kind == "stress":
+                        stress += [
+                            StressUnit(
+                                env_id=env_id,
+                                row=row_name,
+                                seed=seed,
+                                n=d.retest_rollouts[env_id],
+                                design_key=run.key,
+                                train_key=tkey,
+                                sigma=sigma,
+                            )
+                            for sigma in d.stress_sigmas[env_id]
+                        ]
+        units += retests + stress
     keys = [u.key for u in units]
     if len(set(keys)) != len(keys):
         dup = [k for k, n in collections.Counter(keys).items() if n > 1]
@@ -465,7 +483,7 @@ def run_experiment(
     """Run an experiment: every missing unit, resuming partial ones.
 
     Args:
-        kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"`` or an
+        kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
         envs, seeds, variants, rows: Narrow the preset's selections.

@@ -25,7 +25,7 @@ import math
 import os
 import shutil
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -37,6 +37,7 @@ __all__ = [
     "DesignUnit",
     "RetestUnit",
     "State",
+    "StressUnit",
     "SweepUnit",
     "TrainUnit",
     "Unit",
@@ -646,13 +647,24 @@ class RetestUnit(Unit):
         complete = self._is_complete(stored, self._wanted(root))
         return "complete" if complete else "partial"
 
+    def _sigma(self, problem: dict[str, Any]) -> float | None:
+        """σ_ε of the test rollouts: the run's."""
+        return problem.get("sigma")
+
+    def _summary(self, its: list[dict[str, Any]]) -> dict[str, float]:
+        """The ends of the run are its first and last k iterations (all of them when
+        T < 2k), so Q_s5 and Q_e5 of the ends are the run's."""
+        from codesign.experiments.analysis import q_e5, q_s5
+
+        y = [r["test_success"] for r in its]
+        return {"q_s5": q_s5(y, self.k), "q_e5": q_e5(y, self.k)}
+
     def run(self, root: Path) -> bool:
         import time
 
         import torch
 
         from codesign.bo import OptimizationResult
-        from codesign.experiments.analysis import q_e5, q_s5
         from codesign.policy import PolicyEvaluator
 
         t0 = time.perf_counter()
@@ -684,7 +696,7 @@ class RetestUnit(Unit):
             self.env_id,
             n_rollouts=1,
             w=1.0,
-            sigma=problem.get("sigma"),
+            sigma=self._sigma(problem),
             seed=self.seed + RETEST_SEED_OFFSET,
             deterministic=bool(problem.get("deterministic_actions", True)),
             robustness=False,
@@ -711,10 +723,7 @@ class RetestUnit(Unit):
                     )
                     for i, d in wanted
                 ]
-                # The ends of the run are its first and last k iterations (all of
-                # them when T < 2k), so Q_s5 and Q_e5 of the ends are the run's.
-                y = [r["test_success"] for r in its]
-                rec.update(iterations=its, q_s5=q_s5(y, self.k), q_e5=q_e5(y, self.k))
+                rec.update(iterations=its, **self._summary(its))
             return rec
 
         try:
@@ -731,3 +740,67 @@ class RetestUnit(Unit):
             evaluator.close()
         write_json(self.path(root), record(True))
         return True
+
+
+STRESS_PROTOCOL = (
+    "PolicyEvaluator.test_success(d, n) at the unit's σ_ε: tasks stratified over H, "
+    "the retest's seeded disturbance sequences (scaled by σ_ε), the run's action mode"
+)
+
+
+@dataclass(frozen=True)
+class StressUnit(RetestUnit):
+    """The d_i* of one optimiser run over its last five iterations, tested with ``n``
+    rollouts each at a disturbance σ_ε of the unit's choosing instead of the run's:
+    ``stress/<Env>/<row>/seed<k>/sigma<σ:.2f>.json``, holding Q_e5 at that σ_ε.
+
+    The rollouts are the retest's (the same evaluator seed, tasks and disturbance
+    draws), so a stress unit at the run's own σ_ε reproduces the retest's Q_e5, and
+    the points of a run at several σ_ε differ in the disturbance's size only.
+    A partial file resumes like a retest's.
+
+    Attributes:
+        sigma: σ_ε of the test rollouts (``>= 0``; 0 turns the disturbance off).
+        (the others: :class:`RetestUnit`'s)
+    """
+
+    sigma: float = field(kw_only=True)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        s = self.sigma
+        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
+            raise ValueError(f"sigma must be a number >= 0, got {s!r}")
+        if not math.isfinite(s):
+            raise ValueError(f"sigma must be finite, got {s!r}")
+        object.__setattr__(self, "sigma", float(s))
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        env = short_name(self.env_id)
+        return f"stress/{env}/{self.row}/seed{self.seed}/sigma{self.sigma:.2f}"
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "kind": "stress",
+            "key": self.key,
+            "sigma": self.sigma,
+            "protocol": STRESS_PROTOCOL,
+        }
+
+    def _ends(self, result: Any) -> list[tuple[int, list[float]]]:
+        """(iteration, d_i*) over the last ``k`` iterations of a run."""
+        t = len(result.iterations)
+        return [
+            (i, [float(x) for x in result.iterations[i].best_design])
+            for i in range(max(0, t - self.k), t)
+        ]
+
+    def _sigma(self, problem: dict[str, Any]) -> float | None:
+        return self.sigma
+
+    def _summary(self, its: list[dict[str, Any]]) -> dict[str, float]:
+        from codesign.experiments.analysis import q_e5
+
+        return {"q_e5": q_e5([r["test_success"] for r in its], self.k)}
