@@ -44,6 +44,7 @@ __all__ = [
     "plot_fig5",
     "plot_fig6",
     "plot_fig7",
+    "plot_stress",
     "plot_table1",
     "table1_display",
     "table1_markdown",
@@ -413,6 +414,73 @@ def plot_factorial(
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=7)
     fig.tight_layout(rect=(0, 0, 1, 0.9 if len(envs) == 1 else 0.94))
+    return _save(fig, path)
+
+
+def plot_stress(source: str | Path | pd.DataFrame, path: str | Path) -> Path:
+    """Q_e5 of the factorial's cells against the test disturbance σ_ε (PNG + PDF).
+
+    One row of panels per env, one panel per method; per cell of
+    :func:`~codesign.experiments.analysis.stress_cells` a line over the tested σ_ε
+    (mean ± standard error over seeds). Colour is the objective (blue w < 1, grey
+    w = 1), a dashed line the policy that is not the paper's pairing; a dotted
+    vertical line marks the runs' own σ_ε (the retest's point).
+
+    Args:
+        source: A results root or a ``stress_cells`` frame.
+        path: The PNG to write (a PDF is written beside it).
+    """
+    if isinstance(source, pd.DataFrame):
+        cells, train_sigma = source, {}
+    else:
+        per_seed = analysis.stress_seeds(source)
+        if not (per_seed["source"] == "stress").any():
+            per_seed = per_seed.iloc[:0]  # retests alone are not a stress test
+        cells = analysis.stress_cells(source, per_seed=per_seed)
+        own = per_seed[per_seed["source"] == "retest"]
+        train_sigma = dict(zip(own["env"], own["sigma"], strict=True))
+    if cells.empty:
+        fig, axes = _subplots(1, 1, (6, 2.5))
+        _no_data(axes[0][0], "no stress tests yet (codesign experiment stress)")
+        return _save(fig, path)
+    envs = _env_order(cells["env"])
+    methods = [m for m in FACTORIAL_METHODS if m in set(cells["method"])]
+    size = (3.2 * len(methods), 2.7 * len(envs))
+    fig, axes = _subplots(len(envs), len(methods), size)
+    for i, env in enumerate(envs):
+        for j, method in enumerate(methods):
+            ax = axes[i][j]
+            here = cells[(cells["env"] == env) & (cells["method"] == method)]
+            span = max(float(np.ptp(cells["sigma"])), 1e-9)
+            for k, (cell, (label, color, hatch)) in enumerate(_FACTORIAL_STYLE.items()):
+                rec = here[(here["w_lt1"] == cell[0]) & (here["policy"] == cell[1])]
+                if rec.empty:
+                    continue
+                ax.errorbar(  # the cells side by side at each sigma, not on top
+                    rec["sigma"] + (k - 1.5) * 0.012 * span,
+                    rec["q_e5_mean"],
+                    yerr=np.nan_to_num(rec["q_e5_se"].to_numpy(dtype=float)),
+                    color=color,
+                    linestyle="--" if hatch else "-",
+                    marker="o",
+                    markersize=3,
+                    capsize=2,
+                    label=label,
+                )
+            if env in train_sigma:
+                ax.axvline(train_sigma[env], color="0.3", linestyle=":", linewidth=0.8)
+            n = sorted(set(here["n_seeds"]))
+            seeds = f"{n[0]}" if len(n) == 1 else f"{n[0]}-{n[-1]}"
+            ax.set_title(
+                f"{ENV_LABELS.get(env, env)}: {method.upper()} ({seeds} seeds)",
+                fontsize=9,
+            )
+            ax.set_xlabel("σ_ε in testing")
+            ax.set_ylabel("Q_e5")
+            ax.grid(alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=7)
+    fig.tight_layout(rect=(0, 0, 1, 0.86 if len(envs) == 1 else 0.92))
     return _save(fig, path)
 
 

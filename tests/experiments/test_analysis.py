@@ -395,6 +395,80 @@ def test_factorial_cells_and_contrasts_equal_hand_computed() -> None:
     assert r2["diff"] == pytest.approx(-0.1) and math.isnan(r2["p"])
 
 
+def _stress_seeds() -> pd.DataFrame:
+    """The factorial's hand-made Q_e5 as the retest's σ 0.5 points, plus stress
+    points at σ 0.9 (and one partial point, which is left out)."""
+    base = _factorial_seeds()
+    at_05 = base.assign(sigma=0.5, source="retest").drop(columns="q_s5")
+    q_09 = {
+        "ga_wlt1_b1": [0.60, 0.70, 0.50],
+        "ga_w1_b1": [0.50, 0.60, 0.40],
+        "ga_wlt1_b1_rob0": [0.50, 0.80],
+        "ga_w1_b1_rob1": [0.55, 0.45, 0.45],
+    }
+    rows = [
+        dict(
+            env="VPush",
+            row=row,
+            seed=s,
+            sigma=0.9,
+            source="stress",
+            complete=True,
+            q_e5=v,
+        )
+        for row, vals in q_09.items()
+        for s, v in enumerate(vals)
+    ]
+    rows.append(
+        dict(
+            env="VPush",
+            row="ga_wlt1_b1_rob0",
+            seed=2,
+            sigma=0.9,
+            source="stress",
+            complete=False,
+            q_e5=math.nan,
+        )
+    )
+    return pd.concat([at_05, pd.DataFrame(rows)], ignore_index=True)
+
+
+def test_stress_cells_and_contrasts_equal_hand_computed() -> None:
+    per_seed = _stress_seeds()
+    cells = analysis.stress_cells("unused", per_seed=per_seed)
+    assert list(cells["sigma"]) == [0.5] * 4 + [0.9] * 4
+    c = cells.set_index(["sigma", "w_lt1", "policy"])
+    assert c.loc[(0.9, True, "rob0-pert1"), "seeds"] == [0, 1]  # partial seed 2 out
+    assert c.loc[(0.9, False, "rob0-pert1"), "q_e5_mean"] == pytest.approx(0.5)
+    assert c.loc[(0.9, False, "rob0-pert1"), "q_e5_se"] == pytest.approx(0.1 / 3**0.5)
+    # At the retest's sigma the cells are the factorial's.
+    f = analysis.factorial_cells("unused", per_seed=_factorial_seeds())
+    at_05 = cells[cells["sigma"] == 0.5]
+    assert list(at_05["q_e5_mean"]) == pytest.approx(list(f["q_e5_mean"]))
+
+    eff = analysis.claim_a_stress("unused", per_seed=per_seed)
+    at = {(r.sigma, r.contrast): r for r in eff.itertuples(index=False)}
+    assert {k[1] for k in at if k[0] == 0.5} == set(analysis.FACTORIAL_CONTRASTS)
+    assert (0.5, "objective (main): change") not in at  # the reference sigma
+    # Objective main effect at 0.9, seeds 0-1: 0.55 - 0.525 = 0.025 and
+    # 0.75 - 0.525 = 0.225; at 0.5 (the factorial test): -0.175 and -0.025.
+    main = at[(0.9, "objective (main)")]
+    assert main.n == 2 and main.diff == pytest.approx(0.125)
+    change = at[(0.9, "objective (main): change")]
+    d = np.array([0.2, 0.25])
+    assert change.n == 2 and change.diff == pytest.approx(d.mean())
+    t = d.mean() / (d.std(ddof=1) / math.sqrt(2))
+    assert change.t == pytest.approx(t)
+    assert change.p == pytest.approx(2 * stats_t_sf(abs(t), 1))
+    # The paper's contrast at 0.9: 0.1 on every seed, no spread, no test.
+    paper_c = at[(0.9, "paper's contrast")]
+    assert paper_c.diff == pytest.approx(0.1) and math.isnan(paper_c.p)
+    # Another reference sigma: the change is measured from 0.9 (so at 0.5).
+    e2 = analysis.claim_a_stress("unused", per_seed=per_seed, reference_sigma=0.9)
+    ch = e2[e2["contrast"] == "objective (main): change"]
+    assert list(ch["sigma"]) == [0.5] and ch["diff"].iloc[0] == pytest.approx(-0.225)
+
+
 def stats_t_sf(x: float, df: int) -> float:
     from scipy import stats
 

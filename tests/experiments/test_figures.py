@@ -62,13 +62,25 @@ def test_fig5_fig6_table1_write_pngs(tree: Path, tmp_path: Path) -> None:
     cells = analysis.factorial_cells(tree, per_seed=per_seed)
     assert len(cells) == 8
     _png_ok(figures.plot_factorial(cells, tmp_path / "factorial.png"))
+    # Q_e5 against the test sigma: the same values as retest and stress points.
+    stress = pd.concat(
+        [
+            per_seed.drop(columns="q_s5").assign(sigma=sigma, source=source)
+            for sigma, source in ((0.0, "stress"), (0.5, "retest"), (0.9, "stress"))
+        ],
+        ignore_index=True,
+    )
+    cells = analysis.stress_cells(tree, per_seed=stress)
+    assert len(cells) == 24 and set(cells["sigma"]) == {0.0, 0.5, 0.9}
+    _png_ok(figures.plot_stress(cells, tmp_path / "stress.png"))
     with pytest.raises(ValueError, match="bands"):
         figures.plot_fig5(tree, tmp_path / "x.png", bands="some")
 
 
 def test_figures_of_an_empty_tree_say_no_data(tmp_path: Path) -> None:
     plots = (figures.plot_fig5, figures.plot_fig6, figures.plot_fig7)
-    for plot in (*plots, figures.plot_table1, figures.plot_factorial):
+    more = (figures.plot_table1, figures.plot_factorial, figures.plot_stress)
+    for plot in (*plots, *more):
         _png_ok(plot(tmp_path, tmp_path / f"{plot.__name__}.png"))
     md = figures.table1_markdown(tmp_path)
     assert md.count("missing") == len(paper.PAPER_ROWS) and "paper 1140" in md

@@ -2,8 +2,9 @@
 
 One smoke results tree (VPush, seed 0, the smoke budgets) is built once per module by
 the CLI in subprocesses: ``table1`` (which trains the two policies it needs first),
-``fig7`` (all reused), ``fig5`` (the two other variants) and ``fig6``. The other tests
-rerun, delete, kill and compare against it.
+``fig7`` (all reused), ``fig5`` (the two other variants), ``fig6``, ``retest``, and
+GA's ``factorial`` and ``stress``. The other tests rerun, delete, kill and compare
+against it.
 """
 
 from __future__ import annotations
@@ -24,8 +25,8 @@ import torch
 
 from codesign.bo import OptimizationResult
 from codesign.cli import main
-from codesign.experiments import run_experiment
-from codesign.experiments.units import RETEST_SEED_OFFSET, RetestUnit
+from codesign.experiments import analysis, run_experiment
+from codesign.experiments.units import RETEST_SEED_OFFSET, RetestUnit, StressUnit
 from codesign.policy import PolicyEvaluator
 from codesign.policy.model_card import random_pair_success
 from codesign.policy.trainer import LOG_FIELDS
@@ -100,6 +101,9 @@ def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     reports["factorial"] = cli(
         "factorial", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
     )
+    reports["stress"] = cli(
+        "stress", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
+    )
     return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
 
 
@@ -172,8 +176,8 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
 def test_rerun_does_no_work(tree: dict) -> None:
     root = tree["root"]
     before = snapshot(root)
-    for kind in ("fig5", "fig6", "table1", "fig7", "retest", "factorial"):
-        rows = {"rows": GA_FACTORIAL} if kind == "factorial" else {}
+    for kind in ("fig5", "fig6", "table1", "fig7", "retest", "factorial", "stress"):
+        rows = {"rows": GA_FACTORIAL} if kind in ("factorial", "stress") else {}
         report = run_experiment(kind, "smoke", **SEL, **rows, root=root, progress=False)
         assert report.ran == [] and report.ok
         assert len(report.skipped) == len(report.units) > 0
@@ -233,6 +237,65 @@ def test_factorial_runs_the_off_paper_cells_and_reuses_table1(tree: dict) -> Non
     b = OptimizationResult.load(root / "table1/VPush/ga_w1_b1_rob1/seed0.json")
     assert a.iterations[0].designs == b.iterations[0].designs
     assert b.problem["w"] == 1.0 and a.problem["w"] < 1
+
+
+def test_stress_tests_the_last_five_designs_at_each_sigma(
+    tree: dict, tmp_path: Path
+) -> None:
+    root, report = tree["root"], tree["reports"]["stress"]
+    assert not report["failed"] and not report["blocked"]
+    sigmas = ("0.00", "0.90")  # the smoke preset's: 0 and the top of Fig. 6's sweep
+    assert sorted(report["ran"]) == sorted(
+        f"stress/VPush/{r}/seed0/sigma{s}" for r in GA_FACTORIAL for s in sigmas
+    )
+    assert not any(k.startswith("stress/") for k in report["skipped"])
+    for row in GA_FACTORIAL:
+        result = OptimizationResult.load(root / f"table1/VPush/{row}/seed0.json")
+        for s in sigmas:
+            data = json.loads(
+                (root / f"stress/VPush/{row}/seed0/sigma{s}.json").read_text()
+            )
+            assert (
+                data["complete"] and data["sigma"] == float(s) == data["unit"]["sigma"]
+            )
+            its = data["iterations"]  # the last five of the run's six
+            assert [r["iteration"] for r in its] == [1, 2, 3, 4, 5]
+            assert [r["design"] for r in its] == [
+                list(r.best_design) for r in result.iterations[1:]
+            ]
+            assert data["q_e5"] == pytest.approx(
+                sum(r["test_success"] for r in its) / 5
+            )
+            assert "q_s5" not in data
+    # At the run's own sigma a stress unit is the retest's test of the last five.
+    retest = json.loads((root / "retest/VPush/ga_w1_b1/seed0.json").read_text())
+    copy = tmp_path / "copy"
+    for key in (
+        "fig5/VPush/rob0-pert1/seed0/policy.pt",
+        "table1/VPush/ga_w1_b1/seed0.json",
+    ):
+        (copy / key).parent.mkdir(parents=True, exist_ok=True)
+        (copy / key).write_bytes((root / key).read_bytes())
+    unit = StressUnit(
+        env_id="codesign/VPush-v0",
+        row="ga_w1_b1",
+        seed=0,
+        n=4,
+        design_key="table1/VPush/ga_w1_b1/seed0",
+        train_key="fig5/VPush/rob0-pert1/seed0",
+        sigma=retest["sigma"],
+    )
+    assert unit.run(copy) is True and unit.state(copy) == "complete"
+    own = json.loads(unit.path(copy).read_text())
+    assert own["iterations"] == [
+        {k: r[k] for k in own["iterations"][0]} for r in retest["iterations"][1:]
+    ]
+    assert own["q_e5"] == retest["q_e5"]
+    # The analysis puts the retest's point beside the stress points.
+    pts = analysis.stress_seeds(root, envs=["VPush"])
+    ga = pts[pts["row"] == "ga_w1_b1"]
+    assert list(ga["sigma"]) == [0.0, 0.5, 0.9]
+    assert list(ga["source"]) == ["stress", "retest", "stress"]
 
 
 def test_retest_tests_the_first_and_last_five_designs(tree: dict) -> None:

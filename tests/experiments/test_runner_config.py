@@ -9,8 +9,11 @@ import pytest
 
 from codesign.experiments import (
     FIG6_SIGMAS,
+    STRESS_SIGMAS,
+    DesignSettings,
     DesignUnit,
     RetestUnit,
+    StressUnit,
     SweepSettings,
     SweepUnit,
     Table1Row,
@@ -57,6 +60,26 @@ def test_settings_validate() -> None:
         TrainingSettings(ppo_preset="tiny")
     with pytest.raises(ValueError, match="unknown policy variant 'rob2'"):
         Table1Row("ga", True, 1.0, policy="rob2")
+    env = "codesign/VPush-v0"
+    for bad, match in (
+        ((), "non-empty list of distinct"),
+        ((0.5, 0.501), "non-empty list of distinct"),
+        ((-0.1,), "finite values >= 0"),
+        ((float("nan"),), "finite values >= 0"),
+        (("0.5",), "must hold numbers"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            DesignSettings(stress_sigmas={env: bad})
+    with pytest.raises(ValueError, match="sigma must be a number >= 0"):
+        StressUnit(
+            env_id=env,
+            row="ga_w1_b1",
+            seed=0,
+            n=4,
+            design_key="a",
+            train_key="b",
+            sigma=-1.0,
+        )
 
 
 def test_presets_hold_the_paper_budgets() -> None:
@@ -154,8 +177,39 @@ def test_plans_have_their_units_and_dependencies() -> None:
     assert set(fruns) - {u.row for u in t1.values() if isinstance(u, DesignUnit)} == {
         f"{m}_{c}" for m in ("mtbo", "bo", "ga") for c in ("wlt1_b1_rob0", "w1_b1_rob1")
     }
-    ftests = [u for u in fact.units if isinstance(u, RetestUnit)]
+    ftests = [u for u in fact.units if type(u) is RetestUnit]
     assert {u.row for u in ftests} == set(fruns) and {u.n for u in ftests} == {4}
+
+    # stress: the factorial's units, then a test of each run at each stress sigma
+    # (the retest's rollouts: n, evaluator seed), after everything it reads.
+    stress = plan_experiment("stress", "smoke", seeds=[0])
+    n_fact = len(fact.units)
+    assert [u.key for u in stress.units[:n_fact]] == [u.key for u in fact.units]
+    points = stress.units[n_fact:]
+    assert all(isinstance(u, StressUnit) for u in points)
+    assert len(points) == 12 * len(STRESS_SIGMAS["codesign/VPush-v0"])
+    for u in points:
+        assert isinstance(u, StressUnit)
+        run = fruns[u.row]
+        assert u.deps == (run.key,) and u.train_key == run.deps[0]
+        assert u.key == f"stress/VPush/{u.row}/seed0/sigma{u.sigma:.2f}"
+        d = u.describe()
+        assert d["kind"] == "stress" and d["sigma"] == u.sigma and u.n == 4
+        assert (
+            d["evaluator_seed"]
+            == RetestUnit(
+                **{
+                    f: getattr(u, f)
+                    for f in ("env_id", "row", "seed", "n", "design_key", "train_key")
+                }
+            ).describe()["evaluator_seed"]
+        )
+    assert {u.sigma for u in points} == {0.0, 0.9}
+    paper_stress = plan_experiment("stress", "paper", envs=["Scoop"], seeds=[0])
+    assert {u.sigma for u in paper_stress.units if isinstance(u, StressUnit)} == {
+        0.0,
+        2.4,
+    }
 
     paper = plan_experiment("fig6", "paper")
     assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
