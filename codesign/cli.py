@@ -234,6 +234,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "seeds": args.seeds,
         "variants": args.variants,
         "rows": args.rows,
+        "sigmas": args.sigmas,
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -375,6 +376,13 @@ def build_parser() -> argparse.ArgumentParser:
         "mtbo_w1_b1 bo_wlt1_b1 bo_w1_b1 ga_wlt1_b1 ga_w1_b1, and the factorial's "
         "off-paper "
         "<method>_wlt1_b1_rob0 <method>_w1_b1_rob1 (default: the kind's)",
+    )
+    p.add_argument(
+        "--sigmas",
+        type=float,
+        nargs="+",
+        help="fig6/stress: the test disturbances sigma_eps for every env (default: "
+        "the preset's; fig6 the paper's sweep, stress 0 and the sweep's top)",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")

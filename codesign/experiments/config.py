@@ -38,6 +38,7 @@ Fig. 6 sweep, :data:`STRESS_SIGMAS`), with the retest's rollouts: Q_e5 against �
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -646,6 +647,7 @@ def experiment_config(
     seeds: tuple[int, ...] | list[int] | None = None,
     variants: tuple[str, ...] | list[str] | None = None,
     rows: tuple[str, ...] | list[str] | None = None,
+    sigmas: tuple[float, ...] | list[float] | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -660,6 +662,8 @@ def experiment_config(
         rows: Optimiser rows (:data:`DESIGN_ROWS`) instead of the kind's default
             (Table I's seven; ``fig7`` always uses :data:`FIG7_ROWS`, ``factorial``
             and ``stress`` default to :data:`FACTORIAL_PLAN_ROWS`).
+        sigmas: σ_ε values for every env instead of the preset's: the Fig. 6 points
+            (``fig6``) or the stress tests (``stress``); other kinds take none.
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -700,6 +704,16 @@ def experiment_config(
         )
         sweep = SweepSettings(sigmas=dict(FIG6_SIGMAS), rollouts_per_point=50)
         design = DesignSettings.paper(tuple(known))
+    if sigmas is not None:
+        if kind not in ("fig6", "stress"):
+            raise ValueError(f"sigmas applies to kinds fig6 and stress, not {kind!r}")
+        chosen = dict.fromkeys(known, tuple(sigmas))
+        if kind == "fig6":
+            sweep = SweepSettings(
+                sigmas=chosen, rollouts_per_point=sweep.rollouts_per_point
+            )
+        else:
+            design = dataclasses.replace(design, stress_sigmas=chosen)
     return ExperimentConfig(
         kind=kind,
         preset=preset,

@@ -234,6 +234,7 @@ def plan_experiment(
     seeds: list[int] | tuple[int, ...] | None = None,
     variants: list[str] | tuple[str, ...] | None = None,
     rows: list[str] | tuple[str, ...] | None = None,
+    sigmas: list[float] | tuple[float, ...] | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -241,7 +242,7 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows: See
+        preset, envs, seeds, variants, rows, sigmas: See
             :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
@@ -257,12 +258,18 @@ def plan_experiment(
         ``design.stress_sigmas``.
     """
     if isinstance(kind, ExperimentConfig):
-        if any(a is not None for a in (envs, seeds, variants, rows)):
+        if any(a is not None for a in (envs, seeds, variants, rows, sigmas)):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
     else:
         config = experiment_config(
-            kind, preset, envs=envs, seeds=seeds, variants=variants, rows=rows
+            kind,
+            preset,
+            envs=envs,
+            seeds=seeds,
+            variants=variants,
+            rows=rows,
+            sigmas=sigmas,
         )
     if config.kind in ("fig5", "fig6"):
         train = _training_units(config, set(config.variants))
@@ -474,6 +481,7 @@ def run_experiment(
     seeds: list[int] | tuple[int, ...] | None = None,
     variants: list[str] | tuple[str, ...] | None = None,
     rows: list[str] | tuple[str, ...] | None = None,
+    sigmas: list[float] | tuple[float, ...] | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -486,7 +494,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows: Narrow the preset's selections.
+        envs, seeds, variants, rows, sigmas: Narrow the preset's selections
+            (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
         max_workers: Units in flight at once (local processes, or local Ray CPUs).
@@ -511,7 +520,13 @@ def run_experiment(
 
     check_backend(backend, max_workers, ray_address)
     plan = plan_experiment(
-        kind, preset, envs=envs, seeds=seeds, variants=variants, rows=rows
+        kind,
+        preset,
+        envs=envs,
+        seeds=seeds,
+        variants=variants,
+        rows=rows,
+        sigmas=sigmas,
     )
     config = plan.config
     root_path = Path(root).resolve()

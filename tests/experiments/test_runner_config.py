@@ -41,6 +41,9 @@ from codesign.experiments.units import UnitConfigError
         (("fig7", "smoke"), {"rows": ["ga_w1_b1"]}, "fig7 reads the Table I rows"),
         (("table1", "smoke"), {"rows": []}, "rows is empty"),
         (("factorial", "smoke"), {"rows": ["ga_w1_b1_rob2"]}, "unknown rows"),
+        (("table1", "smoke"), {"sigmas": [0.9]}, "sigmas applies to kinds fig6"),
+        (("stress", "smoke"), {"sigmas": [-0.5]}, "finite values >= 0"),
+        (("fig6", "smoke"), {"sigmas": []}, "is empty"),
         (("fig6", "smoke"), {"variants": []}, "variants is empty"),
     ],
 )
@@ -205,6 +208,11 @@ def test_plans_have_their_units_and_dependencies() -> None:
             ).describe()["evaluator_seed"]
         )
     assert {u.sigma for u in points} == {0.0, 0.9}
+    # --sigmas: the stress tests (or Fig. 6 points) at the given sigma only.
+    only = plan_experiment("stress", "smoke", seeds=[0], sigmas=[0.9])
+    assert {u.sigma for u in only.units if isinstance(u, StressUnit)} == {0.9}
+    fig6 = plan_experiment("fig6", "smoke", seeds=[0], sigmas=[0.3])
+    assert {u.sigma for u in fig6.units if isinstance(u, SweepUnit)} == {0.3}
     paper_stress = plan_experiment("stress", "paper", envs=["Scoop"], seeds=[0])
     assert {u.sigma for u in paper_stress.units if isinstance(u, StressUnit)} == {
         0.0,
