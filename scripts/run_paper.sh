@@ -33,3 +33,13 @@ for m in ga mtbo bo; do
     >> "results/logs/factorial-$m.json" 2>> "results/logs/factorial-$m.log"
   echo "$(date '+%F %T') end factorial $m rc=$?"
 done
+# The factorial's runs tested again at other disturbances (sigma 0.9, the top of
+# Fig. 6's sweep, first: the pre-registered primary; then sigma 0), 400 rollouts a
+# design on the retest's seed stream.
+for sigma in 0.9 0.0; do
+  echo "$(date '+%F %T') start stress sigma=$sigma"
+  codesign experiment stress --preset paper --env Catch VPush --sigmas "$sigma" \
+    --workers 2 --quiet \
+    >> "results/logs/stress-$sigma.json" 2>> "results/logs/stress-$sigma.log"
+  echo "$(date '+%F %T') end stress sigma=$sigma rc=$?"
+done
