@@ -263,3 +263,16 @@ def test_w_rob_0_trainings_skip_q_rob_and_earlier_units_stay_complete(
     (folder / "unit.json").write_text(json.dumps({"unit": old, "complete": True}))
     with pytest.raises(UnitConfigError, match=r"ppo\.lr"):
         unit.state(tmp_path)
+
+
+def test_every_public_name_resolves() -> None:
+    """``codesign.experiments`` imports lazily: each public name is listed once and
+    loads (a name in ``__all__`` without a target would fail only when first used)."""
+    import codesign.experiments as cx
+    from codesign.experiments import figures
+
+    assert set(cx.__all__) == set(cx._LAZY)
+    for name in cx.__all__:
+        assert getattr(cx, name) is not None, name
+    assert cx.plot_stress is figures.plot_stress
+    assert cx.plot_factorial is figures.plot_factorial
