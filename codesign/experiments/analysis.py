@@ -530,8 +530,9 @@ def retest_seeds(
     Returns:
         Columns ``env``, ``row``, ``seed``, ``complete``, ``n`` (rollouts a design),
         ``n_designs`` (distinct designs tested), ``q_s5``, ``q_e5`` (retested; NaN
-        while partial) and ``q_s5_protocol``, ``q_e5_protocol`` (the same
-        iterations' test successes from the run's 25 rollouts).
+        while partial), ``q_s5_protocol``, ``q_e5_protocol`` (the same
+        iterations' test successes from the run's 25 rollouts) and ``sigma`` (the
+        retest's σ_ε, the run's; NaN if the file does not say).
     """
     root = Path(root)
     out = []
@@ -560,10 +561,12 @@ def retest_seeds(
                         q_e5=float(data["q_e5"]) if done else math.nan,
                         q_s5_protocol=q_s5(y, k),
                         q_e5_protocol=q_e5(y, k),
+                        sigma=float(data.get("sigma", math.nan)),
                     )
                 )
     cols = ["env", "row", "seed", "complete", "n", "n_designs", "q_s5", "q_e5"]
-    return pd.DataFrame(out, columns=[*cols, "q_s5_protocol", "q_e5_protocol"])
+    cols += ["q_s5_protocol", "q_e5_protocol", "sigma"]
+    return pd.DataFrame(out, columns=cols)
 
 
 def table1_seeds(
@@ -1036,17 +1039,13 @@ def stress_seeds(
                     )
     if with_retest:
         re_ = retest_seeds(root, envs=envs)
-        for r in re_.itertuples(index=False):
-            data = _read_json(root / "retest" / r.env / r.row / f"seed{r.seed}.json")
-            sigma = data.get("sigma") if data else None
-            if sigma is None:
-                continue
+        for r in re_[re_["sigma"].notna()].itertuples(index=False):
             out.append(
                 dict(
                     env=r.env,
                     row=r.row,
                     seed=int(r.seed),
-                    sigma=float(sigma),
+                    sigma=float(r.sigma),
                     source="retest",
                     complete=bool(r.complete),
                     n=r.n,
