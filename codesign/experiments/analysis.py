@@ -70,6 +70,7 @@ __all__ = [
     "FACTORIAL_CONTRASTS",
     "FIRST_LAST_K",
     "N_ROLL_TOLERANCE",
+    "Roots",
     "RunMetrics",
     "Snapshot",
     "bootstrap_ci",
@@ -111,6 +112,9 @@ _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
 _ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
 _STATS = ("mean", "std", "ci_low", "ci_high")
 Series = Sequence[float] | np.ndarray  # a per-iteration (or per-seed) series of numbers
+#: One results tree, or several read as one (e.g. the paper's seeds in ``results`` and
+#: more seeds of some rows in another tree); a seed found in two of them is an error.
+Roots = str | Path | Sequence[str | Path]
 
 
 # =====================================================================================
@@ -127,6 +131,23 @@ def _read_json(path: Path) -> dict[str, Any] | None:
         log.warning("unreadable %s: %s", path, exc)
         return None
     return data if isinstance(data, dict) else None
+
+
+def _roots(root: Roots) -> list[Path]:
+    """``root`` as a list of trees (one path, or a sequence of them), none twice."""
+    paths = [Path(root)] if isinstance(root, str | Path) else [Path(r) for r in root]
+    if not paths:
+        raise ValueError("no results tree given")
+    seen = [p.resolve() for p in paths]
+    if len(set(seen)) != len(seen):
+        raise ValueError(f"a results tree is given twice: {[str(p) for p in paths]}")
+    return paths
+
+
+def _envs_in(roots: Sequence[Path], kind: str) -> list[str]:
+    """Every env with a ``<root>/<kind>/<env>`` folder in any of ``roots``."""
+    found = {p.name for r in roots for p in _subdirs(r / kind)}
+    return sorted(found, key=_env_key)
 
 
 def _subdirs(path: Path) -> list[Path]:
@@ -488,40 +509,55 @@ def run_metrics(
 
 
 def load_table1_runs(
-    root: str | Path, *, envs: Iterable[str] | None = None
+    root: Roots, *, envs: Iterable[str] | None = None
 ) -> dict[tuple[str, str], dict[int, tuple[OptimizationResult, bool]]]:
-    """Every optimisation run under ``<root>/table1``.
+    """Every optimisation run under ``<root>/table1`` (``root``: one tree or several).
 
     Returns:
         ``{(env, row): {seed: (result, complete)}}``; ``complete`` is the unit file's
         flag, or ``result.finished`` where there is no unit file.
+
+    Raises:
+        ValueError: A seed of a row and env is in two of the trees.
     """
-    root = Path(root)
+    roots = _roots(root)
+    env_list = (
+        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, "table1")
+    )
     out: dict[tuple[str, str], dict[int, tuple[OptimizationResult, bool]]] = {}
-    for env in _envs(root, "table1", envs):
-        base = root / "table1" / env
-        for row in _cells(base, [r.name for r in PAPER_ROWS]):
-            runs: dict[int, tuple[OptimizationResult, bool]] = {}
-            for path in sorted((base / row).glob("seed*.json")):
-                seed = _seed_of(path.stem)
-                if seed is None:  # seed<k>.unit.json and temporaries
-                    continue
-                try:
-                    res = OptimizationResult.load(path)
-                except (OSError, ValueError, KeyError, TypeError) as exc:
-                    log.warning("unreadable result %s: %s", path, exc)
-                    continue
-                unit = _read_json(path.with_name(f"seed{seed}.unit.json"))
-                done = bool(unit["complete"]) if unit and "complete" in unit else None
-                runs[seed] = (res, res.finished if done is None else done)
-            out[(env, row)] = runs
-    return out
+    where: dict[tuple[str, str, int], Path] = {}
+    for tree in roots:
+        for env in env_list:
+            base = tree / "table1" / env
+            for row in _cells(base, [r.name for r in PAPER_ROWS]):
+                runs = out.setdefault((env, row), {})
+                for path in sorted((base / row).glob("seed*.json")):
+                    seed = _seed_of(path.stem)
+                    if seed is None:  # seed<k>.unit.json and temporaries
+                        continue
+                    if (env, row, seed) in where:
+                        raise ValueError(
+                            f"{env} {row} seed {seed} is in two results trees: "
+                            f"{where[env, row, seed]} and {path}"
+                        )
+                    where[env, row, seed] = path
+                    try:
+                        res = OptimizationResult.load(path)
+                    except (OSError, ValueError, KeyError, TypeError) as exc:
+                        log.warning("unreadable result %s: %s", path, exc)
+                        continue
+                    unit = _read_json(path.with_name(f"seed{seed}.unit.json"))
+                    done = (
+                        bool(unit["complete"]) if unit and "complete" in unit else None
+                    )
+                    runs[seed] = (res, res.finished if done is None else done)
+    return {k: dict(sorted(v.items())) for k, v in out.items()}
 
 
-def retest_seeds(
-    root: str | Path, *, envs: Iterable[str] | None = None
-) -> pd.DataFrame:
+def retest_seeds(root: Roots, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
     """Per-seed Q_s5 and Q_e5 from the low-noise retests under ``<root>/retest``.
+
+    ``root`` is one results tree or several (a seed retested in two is an error).
 
     A retest (:class:`~codesign.experiments.units.RetestUnit`) tests the d_i* of a
     Table I run over its first and last five iterations with ``n`` rollouts each
@@ -534,16 +570,26 @@ def retest_seeds(
         iterations' test successes from the run's 25 rollouts) and ``sigma`` (the
         retest's σ_ε, the run's; NaN if the file does not say).
     """
-    root = Path(root)
+    roots = _roots(root)
+    env_list = (
+        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, "retest")
+    )
     out = []
-    for env in _envs(root, "retest", envs):
-        base = root / "retest" / env
+    where: dict[tuple[str, str, int], Path] = {}
+    for tree, env in itertools.product(roots, env_list):
+        base = tree / "retest" / env
         for row in _cells(base, [r.name for r in PAPER_ROWS]):
             for path in sorted((base / row).glob("seed*.json")):
                 seed = _seed_of(path.stem)
                 data = _read_json(path)
                 if seed is None or data is None:
                     continue
+                if (env, row, seed) in where:
+                    raise ValueError(
+                        f"{env} {row} seed {seed} is retested in two results trees: "
+                        f"{where[env, row, seed]} and {path}"
+                    )
+                where[env, row, seed] = path
                 # The stored iterations are the run's first and last k (all of them
                 # when T < 2k): Q_s5 and Q_e5 of that series are the run's.
                 y = [r["test_success_protocol"] for r in data.get("iterations", [])]
@@ -570,7 +616,7 @@ def retest_seeds(
 
 
 def table1_seeds(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     tol: float = N_ROLL_TOLERANCE,
@@ -579,8 +625,8 @@ def table1_seeds(
     """Per-seed Table I quantities of every run in the tree.
 
     Args:
-        root: The results tree.
-        envs: Environments (default: every one in the tree).
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one in the trees).
         tol: N_roll's tolerance.
         test: ``"protocol"``: Q_s5 and Q_e5 from the runs' own test successes (25
             rollouts a design); ``"retest"``: from their retests
@@ -658,7 +704,7 @@ def bootstrap_ci(
 
 
 def table1(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     tol: float = N_ROLL_TOLERANCE,
@@ -675,6 +721,8 @@ def table1(
     runs' 25-rollout tests, over the seeds that have one (:func:`table1_seeds`).
     ``rows`` picks the rows (default: the paper's seven; the factorial's off-paper
     rows, which share the tree, only when named).
+    ``root`` may be several trees read as one (:data:`Roots`): e.g. the paper's
+    five seeds and more seeds of some rows kept in a tree of their own.
 
     Only complete runs count unless ``include_partial`` (then a partial run's "last
     five" are the last five it has, a provisional number). Every row of
@@ -693,7 +741,7 @@ def table1(
     env_list = (
         [env_short(e) for e in envs]
         if envs is not None
-        else _envs(Path(root), "table1", None)
+        else _envs_in(_roots(root), "table1")
     )
     rows = [r.name for r in PAPER_ROWS] if rows is None else list(rows)
     out = []
@@ -811,7 +859,7 @@ def _two_sample(a: np.ndarray, b: np.ndarray, alternative: str) -> dict[str, flo
 
 
 def claim_a(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     metrics: Sequence[str] = ("q_e5", "q_s5"),
@@ -1298,13 +1346,15 @@ def claim_b(
 
 
 def claim_c(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     mtbo_row: str = "mtbo_wlt1_b1",
     ga_row: str = "ga_wlt1_b1",
 ) -> pd.DataFrame:
     """Claim (c): MTBO reaches the GA's final success with fewer rollouts than GA.
+
+    ``root``: one results tree or several read as one (:data:`Roots`).
 
     Target per env: the GA row's mean Q_e5 over its complete seeds. Per seed of each
     row (complete runs), the charged rollouts at the first iteration whose test

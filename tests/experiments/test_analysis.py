@@ -488,3 +488,43 @@ def test_table1_shows_the_paper_rows_unless_asked(tmp_path: Path) -> None:
     a, b = _cell(t2, "bo_w1_b1"), _cell(t2, "bo_w1_b1_rob1")
     assert b["n_seeds"] == a["n_seeds"] > 0 and b["q_e5_mean"] == a["q_e5_mean"]
     assert math.isnan(b["paper_q_e5_mean"])  # not a paper row
+
+
+# -- several results trees read as one -------------------------------------------------
+def test_several_trees_read_as_one(tmp_path: Path) -> None:
+    """Moving some seeds' files into a second tree changes nothing read from both."""
+    rates = {i: 0.7 for i in [*range(5), *range(7, 12)]}
+    whole = make_tree(tmp_path / "whole")
+    _write_retest(whole, "mtbo_wlt1_b1", 0, rates)
+    first = make_tree(tmp_path / "first")
+    _write_retest(first, "mtbo_wlt1_b1", 0, rates)
+    second = tmp_path / "second"
+    moved = 0
+    for path in sorted(first.glob("table1/VPush/*/seed[12]*.json")):
+        dest = second / path.relative_to(first)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        path.rename(dest)
+        moved += 1
+    retest = first / "retest" / "VPush" / "mtbo_wlt1_b1" / "seed0.json"
+    (second / "retest" / "VPush" / "mtbo_wlt1_b1").mkdir(parents=True)
+    retest.rename(second / retest.relative_to(first))
+    assert moved > 4  # several rows lost seeds 1 and 2 to the second tree
+
+    both = [first, second]
+    one = analysis.table1(whole)
+    assert analysis.table1(first)["n_seeds"].sum() < one["n_seeds"].sum()
+    pd.testing.assert_frame_equal(analysis.table1(both), one)
+    pd.testing.assert_frame_equal(
+        analysis.table1(both, test="retest"), analysis.table1(whole, test="retest")
+    )
+    pd.testing.assert_frame_equal(analysis.claim_c(both), analysis.claim_c(whole))
+    pd.testing.assert_frame_equal(analysis.claim_a(both), analysis.claim_a(whole))
+
+    with pytest.raises(ValueError, match="seed 0 is in two results trees"):
+        analysis.load_table1_runs([first, whole])
+    with pytest.raises(ValueError, match="retested in two results trees"):
+        analysis.retest_seeds([second, whole])
+    with pytest.raises(ValueError, match="given twice"):
+        analysis.table1([first, str(first)])
+    with pytest.raises(ValueError, match="no results tree"):
+        analysis.table1_seeds([])
