@@ -150,6 +150,40 @@ def _envs_in(roots: Sequence[Path], kind: str) -> list[str]:
     return sorted(found, key=_env_key)
 
 
+def _seed_files(
+    root: Roots, kind: str, envs: Iterable[str] | None
+) -> list[tuple[str, str, list[tuple[int, Path]]]]:
+    """Per row folder ``<tree>/<kind>/<env>/<row>`` of every tree (tree by tree): env,
+    row and its ``seed<k>.json`` files as ``(k, path)``, in seed order.
+
+    Raises:
+        ValueError: A seed of a row and env is in two of the trees.
+    """
+    roots = _roots(root)
+    env_list = (
+        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, kind)
+    )
+    out = []
+    where: dict[tuple[str, str, int], Path] = {}
+    for tree, env in itertools.product(roots, env_list):
+        base = tree / kind / env
+        for row in _cells(base, [r.name for r in PAPER_ROWS]):
+            files = []
+            for path in sorted((base / row).glob("seed*.json")):
+                seed = _seed_of(path.stem)
+                if seed is None:  # seed<k>.unit.json and temporaries
+                    continue
+                if (env, row, seed) in where:
+                    raise ValueError(
+                        f"{env} {row} seed {seed} of {kind} is in two results trees: "
+                        f"{where[env, row, seed]} and {path}"
+                    )
+                where[env, row, seed] = path
+                files.append((seed, path))
+            out.append((env, row, sorted(files)))
+    return out
+
+
 def _subdirs(path: Path) -> list[Path]:
     return sorted(p for p in path.iterdir() if p.is_dir()) if path.is_dir() else []
 
@@ -520,37 +554,18 @@ def load_table1_runs(
     Raises:
         ValueError: A seed of a row and env is in two of the trees.
     """
-    roots = _roots(root)
-    env_list = (
-        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, "table1")
-    )
     out: dict[tuple[str, str], dict[int, tuple[OptimizationResult, bool]]] = {}
-    where: dict[tuple[str, str, int], Path] = {}
-    for tree in roots:
-        for env in env_list:
-            base = tree / "table1" / env
-            for row in _cells(base, [r.name for r in PAPER_ROWS]):
-                runs = out.setdefault((env, row), {})
-                for path in sorted((base / row).glob("seed*.json")):
-                    seed = _seed_of(path.stem)
-                    if seed is None:  # seed<k>.unit.json and temporaries
-                        continue
-                    if (env, row, seed) in where:
-                        raise ValueError(
-                            f"{env} {row} seed {seed} is in two results trees: "
-                            f"{where[env, row, seed]} and {path}"
-                        )
-                    where[env, row, seed] = path
-                    try:
-                        res = OptimizationResult.load(path)
-                    except (OSError, ValueError, KeyError, TypeError) as exc:
-                        log.warning("unreadable result %s: %s", path, exc)
-                        continue
-                    unit = _read_json(path.with_name(f"seed{seed}.unit.json"))
-                    done = (
-                        bool(unit["complete"]) if unit and "complete" in unit else None
-                    )
-                    runs[seed] = (res, res.finished if done is None else done)
+    for env, row, files in _seed_files(root, "table1", envs):
+        runs = out.setdefault((env, row), {})
+        for seed, path in files:
+            try:
+                res = OptimizationResult.load(path)
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                log.warning("unreadable result %s: %s", path, exc)
+                continue
+            unit = _read_json(path.with_name(f"seed{seed}.unit.json"))
+            done = bool(unit["complete"]) if unit and "complete" in unit else None
+            runs[seed] = (res, res.finished if done is None else done)
     return {k: dict(sorted(v.items())) for k, v in out.items()}
 
 
@@ -570,46 +585,32 @@ def retest_seeds(root: Roots, *, envs: Iterable[str] | None = None) -> pd.DataFr
         iterations' test successes from the run's 25 rollouts) and ``sigma`` (the
         retest's σ_ε, the run's; NaN if the file does not say).
     """
-    roots = _roots(root)
-    env_list = (
-        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, "retest")
-    )
     out = []
-    where: dict[tuple[str, str, int], Path] = {}
-    for tree, env in itertools.product(roots, env_list):
-        base = tree / "retest" / env
-        for row in _cells(base, [r.name for r in PAPER_ROWS]):
-            for path in sorted((base / row).glob("seed*.json")):
-                seed = _seed_of(path.stem)
-                data = _read_json(path)
-                if seed is None or data is None:
-                    continue
-                if (env, row, seed) in where:
-                    raise ValueError(
-                        f"{env} {row} seed {seed} is retested in two results trees: "
-                        f"{where[env, row, seed]} and {path}"
-                    )
-                where[env, row, seed] = path
-                # The stored iterations are the run's first and last k (all of them
-                # when T < 2k): Q_s5 and Q_e5 of that series are the run's.
-                y = [r["test_success_protocol"] for r in data.get("iterations", [])]
-                k = int(data.get("unit", {}).get("k", FIRST_LAST_K))
-                done = bool(data.get("complete"))
-                out.append(
-                    dict(
-                        env=env,
-                        row=row,
-                        seed=seed,
-                        complete=done,
-                        n=data.get("unit", {}).get("n"),
-                        n_designs=len(data.get("designs", [])),
-                        q_s5=float(data["q_s5"]) if done else math.nan,
-                        q_e5=float(data["q_e5"]) if done else math.nan,
-                        q_s5_protocol=q_s5(y, k),
-                        q_e5_protocol=q_e5(y, k),
-                        sigma=float(data.get("sigma", math.nan)),
-                    )
+    for env, row, files in _seed_files(root, "retest", envs):
+        for seed, path in files:
+            data = _read_json(path)
+            if data is None:
+                continue
+            # The stored iterations are the run's first and last k (all of them
+            # when T < 2k): Q_s5 and Q_e5 of that series are the run's.
+            y = [r["test_success_protocol"] for r in data.get("iterations", [])]
+            k = int(data.get("unit", {}).get("k", FIRST_LAST_K))
+            done = bool(data.get("complete"))
+            out.append(
+                dict(
+                    env=env,
+                    row=row,
+                    seed=seed,
+                    complete=done,
+                    n=data.get("unit", {}).get("n"),
+                    n_designs=len(data.get("designs", [])),
+                    q_s5=float(data["q_s5"]) if done else math.nan,
+                    q_e5=float(data["q_e5"]) if done else math.nan,
+                    q_s5_protocol=q_s5(y, k),
+                    q_e5_protocol=q_e5(y, k),
+                    sigma=float(data.get("sigma", math.nan)),
                 )
+            )
     cols = ["env", "row", "seed", "complete", "n", "n_designs", "q_s5", "q_e5"]
     cols += ["q_s5_protocol", "q_e5_protocol", "sigma"]
     return pd.DataFrame(out, columns=cols)

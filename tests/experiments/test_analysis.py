@@ -520,9 +520,9 @@ def test_several_trees_read_as_one(tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(analysis.claim_c(both), analysis.claim_c(whole))
     pd.testing.assert_frame_equal(analysis.claim_a(both), analysis.claim_a(whole))
 
-    with pytest.raises(ValueError, match="seed 0 is in two results trees"):
+    with pytest.raises(ValueError, match="seed 0 of table1 is in two results trees"):
         analysis.load_table1_runs([first, whole])
-    with pytest.raises(ValueError, match="retested in two results trees"):
+    with pytest.raises(ValueError, match="seed 0 of retest is in two results trees"):
         analysis.retest_seeds([second, whole])
     with pytest.raises(ValueError, match="given twice"):
         analysis.table1([first, str(first)])
