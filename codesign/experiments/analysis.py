@@ -28,7 +28,9 @@ The claims (:func:`claim_a`, :func:`claim_b`, :func:`claim_c`) are one-sided tes
 the paper's direction, each with Welch's t-test (unequal variances: the groups are
 different policies or methods, so neither equal variances nor pairing by seed index
 holds) and an exact permutation Mann–Whitney U test (no normality, exact with ties,
-which test successes in steps of 1/25 have); claim (c), a time-to-event comparison
+which test successes in steps of 1/25 have; with more than
+:data:`EXACT_PERMUTATION_MAX` splits of the seeds, e.g. 13 + 13, a seeded random
+permutation test); claim (c), a time-to-event comparison
 with right-censoring, uses the log-rank test and a Mann–Whitney test on censoring
 times (conservative, see :func:`claim_c`).
 """
@@ -67,9 +69,12 @@ __all__ = [
     "BOOTSTRAP_LEVEL",
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_SEED",
+    "EXACT_PERMUTATION_MAX",
     "FACTORIAL_CONTRASTS",
     "FIRST_LAST_K",
     "N_ROLL_TOLERANCE",
+    "PERMUTATION_RESAMPLES",
+    "PERMUTATION_SEED",
     "Roots",
     "RunMetrics",
     "Snapshot",
@@ -106,7 +111,13 @@ BOOTSTRAP_RESAMPLES = 10_000
 BOOTSTRAP_LEVEL = 0.95
 BOOTSTRAP_SEED = 0
 STD_DDOF = 1  # sample standard deviation over seeds
-_PERMUTATION = stats.PermutationMethod(n_resamples=np.inf)  # exact enumeration
+#: Mann–Whitney's permutation test enumerates every split of the pooled values while
+#: there are at most this many (10 + 10 seeds: 184,756); beyond, it draws
+#: :data:`PERMUTATION_RESAMPLES` random splits from ``default_rng(PERMUTATION_SEED)``
+#: (13 + 13 seeds would be 10.4M splits: exact enumeration ran out of 24 GiB).
+EXACT_PERMUTATION_MAX = 200_000
+PERMUTATION_RESAMPLES = 100_000
+PERMUTATION_SEED = 0
 _SEED_RE = re.compile(r"^seed(\d+)$")
 _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
 _ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
@@ -844,8 +855,18 @@ def n_roll_summary(
 # =====================================================================================
 # The paper's claims as tests
 # =====================================================================================
+def _permutation(n_a: int, n_b: int) -> stats.PermutationMethod:
+    """Exact enumeration for small groups, else a seeded random permutation test."""
+    if math.comb(n_a + n_b, n_a) <= EXACT_PERMUTATION_MAX:
+        return stats.PermutationMethod(n_resamples=np.inf)
+    return stats.PermutationMethod(
+        n_resamples=PERMUTATION_RESAMPLES,
+        rng=np.random.default_rng(PERMUTATION_SEED),
+    )
+
+
 def _two_sample(a: np.ndarray, b: np.ndarray, alternative: str) -> dict[str, float]:
-    """Welch's t and exact permutation Mann–Whitney U, one-sided (``a`` vs ``b``)."""
+    """Welch's t and permutation Mann–Whitney U (:func:`_permutation`), one-sided."""
     a, b = a[np.isfinite(a)], b[np.isfinite(b)]
     out = dict(welch_t=math.nan, welch_p=math.nan, mwu_u=math.nan, mwu_p=math.nan)
     if a.size < 2 or b.size < 2:  # no spread in a group: no test
@@ -854,7 +875,9 @@ def _two_sample(a: np.ndarray, b: np.ndarray, alternative: str) -> dict[str, flo
         warnings.simplefilter("ignore", RuntimeWarning)
         t = stats.ttest_ind(a, b, equal_var=False, alternative=alternative)
     out["welch_t"], out["welch_p"] = float(t.statistic), float(t.pvalue)
-    u = stats.mannwhitneyu(a, b, alternative=alternative, method=_PERMUTATION)
+    u = stats.mannwhitneyu(
+        a, b, alternative=alternative, method=_permutation(a.size, b.size)
+    )
     out["mwu_u"], out["mwu_p"] = float(u.statistic), float(u.pvalue)
     return out
 
@@ -1365,11 +1388,11 @@ def claim_c(
     * log-rank test (``scipy.stats.logrank``, censoring handled; ``alternative=
       "greater"``: MTBO's rate of reaching the target is higher). Asymptotic: with
       5 + 5 seeds read its p-value as approximate.
-    * Mann–Whitney U (exact permutation) on the times with censored runs at their
-      censoring time. This understates a censored run's time; MTBO's budget in
-      rollouts is smaller than GA's, so MTBO runs are censored earlier and the bias
-      works against the claim for MTBO censoring; for GA censoring, it makes GA look
-      faster — also against the claim. Conservative either way.
+    * Mann–Whitney U (permutation, exact for small groups) on the times with censored
+      runs at their censoring time. This understates a censored run's time; MTBO's
+      budget in rollouts is smaller than GA's, so MTBO runs are censored earlier and the
+      bias works against the claim for MTBO censoring; for GA censoring, it makes GA
+      look faster — also against the claim. Conservative either way.
 
     Returns:
         One row per env: ``target``, ``n_mtbo``, ``n_ga``, ``reached_mtbo``,
