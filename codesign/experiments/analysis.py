@@ -155,12 +155,6 @@ def _roots(root: Roots) -> list[Path]:
     return paths
 
 
-def _envs_in(roots: Sequence[Path], kind: str) -> list[str]:
-    """Every env with a ``<root>/<kind>/<env>`` folder in any of ``roots``."""
-    found = {p.name for r in roots for p in _subdirs(r / kind)}
-    return sorted(found, key=_env_key)
-
-
 def _seed_files(
     root: Roots, kind: str, envs: Iterable[str] | None
 ) -> list[tuple[str, str, list[tuple[int, Path]]]]:
@@ -171,9 +165,7 @@ def _seed_files(
         ValueError: A seed of a row and env is in two of the trees.
     """
     roots = _roots(root)
-    env_list = (
-        [env_short(e) for e in envs] if envs is not None else _envs_in(roots, kind)
-    )
+    env_list = _envs(roots, kind, envs)
     out = []
     where: dict[tuple[str, str, int], Path] = {}
     for tree, env in itertools.product(roots, env_list):
@@ -204,10 +196,16 @@ def _seed_of(name: str) -> int | None:
     return int(m.group(1)) if m else None
 
 
-def _envs(root: Path, kind: str, envs: Iterable[str] | None) -> list[str]:
+def _envs(
+    root: Path | Sequence[Path], kind: str, envs: Iterable[str] | None
+) -> list[str]:
+    """``envs`` (short names), or every env with a ``<root>/<kind>/<env>`` folder in
+    the tree ``root`` or in any of the trees ``root``."""
     if envs is not None:
         return [env_short(e) for e in envs]
-    return sorted((p.name for p in _subdirs(root / kind)), key=_env_key)
+    roots = [root] if isinstance(root, Path) else root
+    found = {p.name for r in roots for p in _subdirs(r / kind)}
+    return sorted(found, key=_env_key)
 
 
 def _env_key(env: str) -> tuple[bool, int, str]:
@@ -750,11 +748,7 @@ def table1(
         (median T) and ``rollouts_total`` (median).
     """
     per_seed = table1_seeds(root, envs=envs, tol=tol, test=test)
-    env_list = (
-        [env_short(e) for e in envs]
-        if envs is not None
-        else _envs_in(_roots(root), "table1")
-    )
+    env_list = _envs(_roots(root), "table1", envs)
     rows = [r.name for r in PAPER_ROWS] if rows is None else list(rows)
     out = []
     for row in rows:
