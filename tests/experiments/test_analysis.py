@@ -533,7 +533,7 @@ def test_several_trees_read_as_one(tmp_path: Path) -> None:
 def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
     """5 + 5 seeds: exact enumeration; 13 + 13 (10.4M splits, which exhausted the
     memory when enumerated): a seeded random permutation test, repeatable and close
-    to the exact normal approximation's p-value."""
+    to scipy's exact (no-ties) p-value."""
 
     def per_seed(n: int, shift: float) -> pd.DataFrame:
         rng = np.random.default_rng(n)
