@@ -132,6 +132,12 @@ def fit_model(
     with warnings.catch_warnings():
         # The task column (0..T-1) is not in the unit cube by design.
         warnings.simplefilter("ignore", InputDataWarning)
+        # linear_operator builds a sparse tensor for the task kernel's interpolation;
+        # torch 2.13 then warns, once per process, that it does not check sparse
+        # invariants. Nothing to act on.
+        warnings.filterwarnings(
+            "ignore", message="Sparse invariant checks", category=UserWarning
+        )
         model = build_model(train_X, train_Y, n_tasks, rank)
         if init is not None:
             _set_hyperparameters(model, init)
