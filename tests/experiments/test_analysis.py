@@ -534,38 +534,31 @@ def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
     """5 + 5 seeds: exact enumeration; 13 + 13 (10.4M splits, which exhausted the
     memory when enumerated): a seeded random permutation test, repeatable and close
     to scipy's exact (no-ties) p-value."""
+    from scipy import stats
 
-    def per_seed(n: int, shift: float) -> pd.DataFrame:
+    def per_seed(n: int, shift: float) -> tuple[pd.DataFrame, float]:
+        """The two rows' per-seed values, and scipy's exact one-sided p-value."""
         rng = np.random.default_rng(n)
         wlt1, w1 = rng.normal(0.8 + shift, 0.05, n), rng.normal(0.8, 0.05, n)
         rows = [("mtbo_wlt1_b1", v) for v in wlt1] + [("mtbo_w1_b1", v) for v in w1]
-        return pd.DataFrame(
+        frame = pd.DataFrame(
             [
                 dict(env="Catch", row=r, seed=i % n, complete=True, q_e5=v, q_s5=v)
                 for i, (r, v) in enumerate(rows)
             ]
         )
+        exact = stats.mannwhitneyu(wlt1, w1, alternative="greater", method="exact")
+        return frame, float(exact.pvalue)
 
-    small = per_seed(5, 0.03)
-    got = analysis.claim_a("unused", per_seed=small, metrics=("q_e5",))
-    a = small[small["row"] == "mtbo_wlt1_b1"]["q_e5"].to_numpy()
-    b = small[small["row"] == "mtbo_w1_b1"]["q_e5"].to_numpy()
-    exact = stats_mwu(a, b, method="exact")
-    mtbo = got[got["method"] == "mtbo"].iloc[0]
-    assert mtbo["mwu_p"] == pytest.approx(exact)  # no ties: permutation = exact
+    def mwu_p(frame: pd.DataFrame) -> tuple[pd.DataFrame, float]:
+        got = analysis.claim_a("unused", per_seed=frame, metrics=("q_e5",))
+        return got, got[got["method"] == "mtbo"].iloc[0]["mwu_p"]
 
-    large = per_seed(13, 0.02)
-    first = analysis.claim_a("unused", per_seed=large, metrics=("q_e5",))
-    again = analysis.claim_a("unused", per_seed=large, metrics=("q_e5",))
-    pd.testing.assert_frame_equal(first, again)
-    a = large[large["row"] == "mtbo_wlt1_b1"]["q_e5"].to_numpy()
-    b = large[large["row"] == "mtbo_w1_b1"]["q_e5"].to_numpy()
-    p = first[first["method"] == "mtbo"].iloc[0]["mwu_p"]
+    small, exact = per_seed(5, 0.03)
+    assert mwu_p(small)[1] == pytest.approx(exact)  # no ties: permutation = exact
+
+    large, exact = per_seed(13, 0.02)
+    first, p = mwu_p(large)
+    pd.testing.assert_frame_equal(first, mwu_p(large)[0])
     assert 0.0 < p < 1.0
-    assert p == pytest.approx(stats_mwu(a, b, method="exact"), abs=0.005)
-
-
-def stats_mwu(a: np.ndarray, b: np.ndarray, method: str) -> float:
-    from scipy import stats
-
-    return float(stats.mannwhitneyu(a, b, alternative="greater", method=method).pvalue)
+    assert p == pytest.approx(exact, abs=0.005)
