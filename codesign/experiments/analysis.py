@@ -47,7 +47,7 @@ import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
@@ -1369,10 +1369,19 @@ def claim_c(
     envs: Iterable[str] | None = None,
     mtbo_row: str = "mtbo_wlt1_b1",
     ga_row: str = "ga_wlt1_b1",
+    grid: float | Literal["ga"] | None = None,
 ) -> pd.DataFrame:
     """Claim (c): MTBO reaches the GA's final success with fewer rollouts than GA.
 
     ``root``: one results tree or several read as one (:data:`Roots`).
+
+    ``grid``: count every time on a common grid of this many rollouts, so that neither
+    row is credited for evaluating in smaller steps than the other: a time at which the
+    target is reached is rounded up to the next multiple of ``grid``, a censoring time
+    down to the last one (the last point known to be short of the target). ``"ga"``:
+    per env, the rollouts of the GA row's first evaluation (its population), which asks
+    whether MTBO is sooner at GA's resolution. ``None`` (default): the charged rollouts
+    as they are.
 
     Target per env: the GA row's mean Q_e5 over its complete seeds. Per seed of each
     row (complete runs), the charged rollouts at the first iteration whose test
@@ -1391,9 +1400,17 @@ def claim_c(
     Returns:
         One row per env: ``target``, ``n_mtbo``, ``n_ga``, ``reached_mtbo``,
         ``reached_ga``, ``median_mtbo``, ``median_ga`` (over seeds, censored at their
-        censoring time), ``times_mtbo``, ``times_ga`` (lists), ``logrank_z``,
+        censoring time), ``times_mtbo``, ``times_ga`` (lists), ``first_mtbo``,
+        ``first_ga`` (the rollouts charged by a run's first evaluation, the least time a
+        run can have: the smallest over the row's runs), ``at_first_mtbo``,
+        ``at_first_ga`` (runs that reach the target with their first evaluation; where
+        most runs of both rows do, the test compares the sizes of the first evaluations
+        more than the searches), ``grid`` (the grid used, NaN for none), ``logrank_z``,
         ``logrank_p``, ``mwu_u``, ``mwu_p``.
     """
+    if grid is not None and grid != "ga":
+        if isinstance(grid, str) or not (math.isfinite(grid) and grid > 0):
+            raise ValueError(f"grid must be 'ga' or a positive number, got {grid!r}")
     runs = load_table1_runs(root, envs=envs)
     env_list = sorted({e for e, _ in runs}, key=_env_key)
     out = []
@@ -1404,7 +1421,7 @@ def claim_c(
             float(np.mean([q_e5(r.test_successes) for r in ga])) if ga else math.nan
         )
         rec: dict[str, Any] = dict(env=env, target=target, n_mtbo=len(mt), n_ga=len(ga))
-        times = {}
+        raw, firsts = {}, {}
         for name, group in (("mtbo", mt), ("ga", ga)):
             tt = [
                 time_to_target(r.test_successes, r.rollouts_total, target)
@@ -1412,10 +1429,25 @@ def claim_c(
             ]
             t = np.array([x for x, _ in tt], dtype=float)
             ev = np.array([e for _, e in tt], dtype=bool)
+            first = np.full(len(group), np.nan)  # rollouts of a run's first evaluation
+            for k, res in enumerate(group):
+                if len(res.rollouts_total):
+                    first[k] = res.rollouts_total[0]
+            raw[name] = (t, ev)
+            firsts[f"first_{name}"] = float(first.min()) if first.size else math.nan
+            firsts[f"at_first_{name}"] = int((ev & (t == first)).sum())
+        step = firsts["first_ga"] if grid == "ga" else grid
+        times = {}
+        for name, (t, ev) in raw.items():
+            if step is not None and math.isfinite(step):
+                t = step * np.where(
+                    ev, np.ceil(t / step - 1e-9), np.floor(t / step + 1e-9)
+                )
             times[name] = (t, ev)
             rec[f"reached_{name}"] = int(ev.sum())
             rec[f"median_{name}"] = float(np.median(t)) if t.size else math.nan
             rec[f"times_{name}"] = t.tolist()
+        rec.update(firsts, grid=math.nan if step is None else float(step))
         rec.update(logrank_z=math.nan, logrank_p=math.nan)
         (tm, em), (tg, eg) = times["mtbo"], times["ga"]
         if tm.size and tg.size and math.isfinite(target) and (em.any() or eg.any()):

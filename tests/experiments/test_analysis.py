@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from results_tree import HIST, make_tree
+from results_tree import BUDGET, HIST, make_tree, write_result
 
 from codesign.experiments import analysis, paper
 
@@ -250,6 +250,44 @@ def test_claim_c_direction_and_censoring(tree: Path) -> None:
     assert c["logrank_z"] > 0 and c["logrank_p"] < 0.1
     swapped = analysis.claim_c(tree, mtbo_row="ga_wlt1_b1", ga_row="mtbo_wlt1_b1")
     assert swapped.iloc[0]["logrank_z"] < 0
+
+
+def test_claim_c_first_evaluations_and_a_grid(tree: Path, tmp_path: Path) -> None:
+    c = analysis.claim_c(tree).iloc[0]
+    # MTBO charges 15 rollouts an iteration, GA 120; no run reaches 0.833 at once.
+    assert (c["first_mtbo"], c["first_ga"]) == (15.0, 120.0)
+    assert (c["at_first_mtbo"], c["at_first_ga"]) == (0, 0)
+    g = analysis.claim_c(tree, grid=120).iloc[0]
+    # Reached times round up (90, 75 -> 120), a censoring time down (180 -> 120).
+    assert g["times_mtbo"] == [120.0, 120.0, 120.0] and g["reached_mtbo"] == 2
+    assert g["times_ga"] == [960.0, 1440.0, 1440.0] and g["reached_ga"] == 1
+    assert g["target"] == c["target"] and g["first_mtbo"] == 15.0 and g["grid"] == 120
+    assert math.isnan(c["grid"])
+    # "ga": each env's GA first evaluation, here the same 120.
+    pd.testing.assert_frame_equal(
+        analysis.claim_c(tree, grid="ga"), analysis.claim_c(tree, grid=120)
+    )
+    # Each row reaches the target (0.9) with its first evaluation in one run and later
+    # in the other; MTBO's evaluations are smaller: sooner in rollouts, but level on
+    # GA's grid of 120.
+    for row, seed, hist in (
+        ("mtbo_wlt1_b1", 0, [0.9] * BUDGET),
+        ("mtbo_wlt1_b1", 1, [0.5] * 9 + [0.9] * (BUDGET - 9)),
+        ("ga_wlt1_b1", 0, [0.9] * BUDGET),
+        ("ga_wlt1_b1", 1, [0.5] + [0.9] * (BUDGET - 1)),
+    ):
+        d = tmp_path / "table1" / "VPush" / row
+        write_result(d / f"seed{seed}.json", row.split("_")[0], seed, hist, True)
+    raw = analysis.claim_c(tmp_path).iloc[0]
+    assert raw["times_mtbo"] == [15.0, 150.0] and raw["times_ga"] == [120.0, 240.0]
+    assert (raw["at_first_mtbo"], raw["at_first_ga"]) == (1, 1)
+    assert raw["logrank_z"] > 0
+    level = analysis.claim_c(tmp_path, grid=120).iloc[0]
+    assert level["times_mtbo"] == [120.0, 240.0]
+    assert level["logrank_z"] == pytest.approx(0.0) and level["logrank_p"] == 0.5
+    for bad in (0, -80, math.nan, "GA"):
+        with pytest.raises(ValueError, match="grid"):
+            analysis.claim_c(tmp_path, grid=bad)
 
 
 # -- the paper's data and the runner's config agree ----------------------------------
