@@ -1058,8 +1058,26 @@ def claim_a_factorial(
 # =====================================================================================
 # Stress: Q_e5 of the factorial's runs against the test disturbance
 # =====================================================================================
+def _stress_point(
+    env: str, row: str, seed: int, data: dict[str, Any]
+) -> dict[str, Any]:
+    """One stress unit's file as a :func:`stress_seeds` row."""
+    done = bool(data.get("complete"))
+    return dict(
+        env=env,
+        row=row,
+        seed=seed,
+        sigma=float(data["unit"]["sigma"]),
+        source="stress",
+        complete=done,
+        n=data["unit"].get("n"),
+        n_designs=len(data.get("designs", [])),
+        q_e5=float(data["q_e5"]) if done else math.nan,
+    )
+
+
 def stress_seeds(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     with_retest: bool = True,
@@ -1071,40 +1089,41 @@ def stress_seeds(
     iterations tested at a σ_ε of its own) and, with ``with_retest``, the retests'
     Q_e5 at the run's own σ_ε (the same rollouts, so the same protocol).
 
+    ``root`` is one results tree or several.
+
     Returns:
         Columns ``env``, ``row``, ``seed``, ``sigma``, ``source`` (``"stress"`` or
         ``"retest"``), ``complete``, ``n`` (rollouts a design), ``n_designs``,
         ``q_e5`` (NaN while partial). Sorted by env, row, seed and σ_ε.
+
+    Raises:
+        ValueError: A seed's point at one σ_ε (or its retest) is in two of the trees.
     """
-    root = Path(root)
+    roots = _roots(root)
     out: list[dict[str, Any]] = []
-    for env in _envs(root, "stress", envs):
-        base = root / "stress" / env
-        for row in _cells(base, [r.name for r in PAPER_ROWS]):
-            for seed_dir in _subdirs(base / row):
-                seed = _seed_of(seed_dir.name)
-                if seed is None:
-                    continue
-                for path in sorted(seed_dir.glob("sigma*.json")):
-                    data = _read_json(path)
-                    if data is None or not _SIGMA_RE.match(path.name):
+    where: dict[tuple[str, str, int, str], Path] = {}
+    for tree in roots:
+        for env in _envs(tree, "stress", envs):
+            base = tree / "stress" / env
+            for row in _cells(base, [r.name for r in PAPER_ROWS]):
+                for seed_dir in _subdirs(base / row):
+                    seed = _seed_of(seed_dir.name)
+                    if seed is None:
                         continue
-                    done = bool(data.get("complete"))
-                    out.append(
-                        dict(
-                            env=env,
-                            row=row,
-                            seed=seed,
-                            sigma=float(data["unit"]["sigma"]),
-                            source="stress",
-                            complete=done,
-                            n=data["unit"].get("n"),
-                            n_designs=len(data.get("designs", [])),
-                            q_e5=float(data["q_e5"]) if done else math.nan,
-                        )
-                    )
+                    for path in sorted(seed_dir.glob("sigma*.json")):
+                        key = (env, row, seed, path.name)
+                        if key in where:
+                            raise ValueError(
+                                f"{env} {row} seed {seed} {path.stem} is in two "
+                                f"results trees: {where[key]} and {path}"
+                            )
+                        where[key] = path
+                        data = _read_json(path)
+                        if data is None or not _SIGMA_RE.match(path.name):
+                            continue
+                        out.append(_stress_point(env, row, seed, data))
     if with_retest:
-        re_ = retest_seeds(root, envs=envs)
+        re_ = retest_seeds(roots, envs=envs)
         for r in re_[re_["sigma"].notna()].itertuples(index=False):
             out.append(
                 dict(
@@ -1135,7 +1154,7 @@ def _at_sigma(per_seed: pd.DataFrame, sigma: float) -> pd.DataFrame:
 
 
 def stress_cells(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     per_seed: pd.DataFrame | None = None,
@@ -1215,7 +1234,7 @@ def _contrast_by_seed(
 
 
 def claim_a_stress(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     per_seed: pd.DataFrame | None = None,
@@ -1232,7 +1251,7 @@ def claim_a_stress(
     stress result existed.
 
     Args:
-        root: The results tree.
+        root: The results tree, or several read as one (:data:`Roots`).
         envs: Environments (default: every one with stress results).
         per_seed: A :func:`stress_seeds` frame to use instead of reading ``root``.
         reference_sigma: The σ_ε the change is measured from (default: the runs'

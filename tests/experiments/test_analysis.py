@@ -568,6 +568,34 @@ def test_several_trees_read_as_one(tmp_path: Path) -> None:
         analysis.table1_seeds([])
 
 
+def _write_stress(root: Path, row: str, seed: int, sigma: float, q: float) -> None:
+    path = root / "stress" / "Catch" / row / f"seed{seed}" / f"sigma{sigma:.2f}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = dict(unit=dict(sigma=sigma, n=400), complete=True, designs=[[1.0]], q_e5=q)
+    path.write_text(json.dumps(data))
+
+
+def test_stress_points_of_several_trees_read_as_one(tmp_path: Path) -> None:
+    """Stress points split over two trees read as the same points in one."""
+    whole, first, second = (tmp_path / n for n in ("whole", "first", "second"))
+    for seed in range(4):
+        for row, q in (("ga_wlt1_b1", 0.7), ("ga_w1_b1", 0.6)):
+            for sigma in (0.0, 0.9):
+                v = q + 0.01 * seed - sigma / 10
+                _write_stress(whole, row, seed, sigma, v)
+                _write_stress(first if seed < 2 else second, row, seed, sigma, v)
+    one = analysis.stress_seeds(whole, with_retest=False)
+    assert len(one) == 16 and set(one["seed"]) == {0, 1, 2, 3}
+    both = analysis.stress_seeds([first, second], with_retest=False)
+    pd.testing.assert_frame_equal(both, one)
+    pd.testing.assert_frame_equal(
+        analysis.claim_a_stress([first, second]), analysis.claim_a_stress(whole)
+    )
+    dup = r"ga_wlt1_b1 seed 0 sigma0\.00 is in two results trees"
+    with pytest.raises(ValueError, match=dup):
+        analysis.stress_seeds([first, whole], with_retest=False)
+
+
 def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
     """5 + 5 seeds: exact enumeration; 13 + 13 (10.4M splits, which exhausted the
     memory when enumerated): a seeded random permutation test, repeatable and close
