@@ -44,7 +44,7 @@ import logging
 import math
 import re
 import warnings
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -220,6 +220,24 @@ def _cells(base: Path, known: Sequence[str]) -> list[str]:
     return [c for c in known if c in found] + sorted(found - set(known))
 
 
+def _sigma_files(
+    tree: Path, kind: str, envs: Iterable[str] | None, known: Sequence[str]
+) -> Iterator[tuple[str, str, int, Path]]:
+    """``(env, cell, seed, path)`` of every ``<tree>/<kind>/<env>/<cell>/seed<k>/
+    sigma<σ>.json`` (the per-σ_ε files of Fig. 6 and of the stress test), cells in
+    :func:`_cells` order, then seeds, then σ_ε."""
+    for env in _envs(tree, kind, envs):
+        base = tree / kind / env
+        for cell in _cells(base, known):
+            for seed_dir in _subdirs(base / cell):
+                seed = _seed_of(seed_dir.name)
+                if seed is None:
+                    continue
+                for path in sorted(seed_dir.glob("sigma*.json")):
+                    if _SIGMA_RE.match(path.name):
+                        yield env, cell, seed, path
+
+
 def _mean_std(x: np.ndarray) -> tuple[float, float]:
     x = x[np.isfinite(x)]
     if x.size == 0:
@@ -354,36 +372,27 @@ def fig6_points(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.Da
         ``n_done`` (rollouts recorded), ``successes``, ``success_rate``
         (successes / n_done) and ``complete`` (all ``n`` rollouts recorded).
     """
-    root = Path(root)
     rows = []
-    for env in _envs(root, "fig6", envs):
-        base = root / "fig6" / env
-        for variant in _cells(base, [v.name for v in PAPER_VARIANTS]):
-            for seed_dir in _subdirs(base / variant):
-                seed = _seed_of(seed_dir.name)
-                if seed is None:
-                    continue
-                for path in sorted(seed_dir.glob("sigma*.json")):
-                    if not _SIGMA_RE.match(path.name):
-                        continue
-                    data = _read_json(path)
-                    if data is None:
-                        continue
-                    succ = [bool(s) for s in data.get("successes", [])]
-                    n = int(data.get("n", len(succ)))
-                    rows.append(
-                        dict(
-                            env=env,
-                            variant=variant,
-                            seed=seed,
-                            sigma=float(data.get("sigma", path.stem[5:])),
-                            n=n,
-                            n_done=len(succ),
-                            successes=int(sum(succ)),
-                            success_rate=(sum(succ) / len(succ) if succ else math.nan),
-                            complete=len(succ) >= n > 0,
-                        )
-                    )
+    known = [v.name for v in PAPER_VARIANTS]
+    for env, variant, seed, path in _sigma_files(Path(root), "fig6", envs, known):
+        data = _read_json(path)
+        if data is None:
+            continue
+        succ = [bool(s) for s in data.get("successes", [])]
+        n = int(data.get("n", len(succ)))
+        rows.append(
+            dict(
+                env=env,
+                variant=variant,
+                seed=seed,
+                sigma=float(data.get("sigma", path.stem[5:])),
+                n=n,
+                n_done=len(succ),
+                successes=int(sum(succ)),
+                success_rate=(sum(succ) / len(succ) if succ else math.nan),
+                complete=len(succ) >= n > 0,
+            )
+        )
     cols = ["env", "variant", "seed", "sigma", "n", "n_done", "successes"]
     cols += ["success_rate", "complete"]
     return pd.DataFrame(rows, columns=cols)
@@ -1102,26 +1111,19 @@ def stress_seeds(
     roots = _roots(root)
     out: list[dict[str, Any]] = []
     where: dict[tuple[str, str, int, str], Path] = {}
+    known = [r.name for r in PAPER_ROWS]
     for tree in roots:
-        for env in _envs(tree, "stress", envs):
-            base = tree / "stress" / env
-            for row in _cells(base, [r.name for r in PAPER_ROWS]):
-                for seed_dir in _subdirs(base / row):
-                    seed = _seed_of(seed_dir.name)
-                    if seed is None:
-                        continue
-                    for path in sorted(seed_dir.glob("sigma*.json")):
-                        key = (env, row, seed, path.name)
-                        if key in where:
-                            raise ValueError(
-                                f"{env} {row} seed {seed} {path.stem} is in two "
-                                f"results trees: {where[key]} and {path}"
-                            )
-                        where[key] = path
-                        data = _read_json(path)
-                        if data is None or not _SIGMA_RE.match(path.name):
-                            continue
-                        out.append(_stress_point(env, row, seed, data))
+        for env, row, seed, path in _sigma_files(tree, "stress", envs, known):
+            key = (env, row, seed, path.name)
+            if key in where:
+                raise ValueError(
+                    f"{env} {row} seed {seed} {path.stem} is in two results trees: "
+                    f"{where[key]} and {path}"
+                )
+            where[key] = path
+            data = _read_json(path)
+            if data is not None:
+                out.append(_stress_point(env, row, seed, data))
     if with_retest:
         re_ = retest_seeds(roots, envs=envs)
         for r in re_[re_["sigma"].notna()].itertuples(index=False):
