@@ -95,6 +95,11 @@ def test_notebook_shape(name: str) -> None:
                 if m.split(".")[0] == "codesign":
                     assert m in PUBLIC, f"{name}: imports {m}, not public API"
     assert path.stat().st_size < MAX_NOTEBOOK_BYTES
+    # nbformat 4.5 cells carry an id; one without draws nbformat's MissingIDFieldWarning
+    # (a hard error in later versions), so a cell added by hand must be given one.
+    cells = json.loads(path.read_text())["cells"]
+    ids = [c.get("id") for c in cells]
+    assert None not in ids and len(set(ids)) == len(ids), f"{name}: cell ids"
 
 
 @pytest.fixture(scope="module")
