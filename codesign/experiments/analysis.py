@@ -59,6 +59,7 @@ from codesign.experiments.paper import (
     PAPER_ENVS,
     PAPER_N_ROLL,
     PAPER_ROWS,
+    PAPER_SEEDS,
     PAPER_TABLE1,
     PAPER_TRAIN_SIGMA,
     PAPER_VARIANTS,
@@ -94,6 +95,7 @@ __all__ = [
     "load_table1_runs",
     "n_roll",
     "n_roll_summary",
+    "paper_shortfalls",
     "q_e5",
     "q_s5",
     "retest_seeds",
@@ -244,6 +246,17 @@ def _mean_std(x: np.ndarray) -> tuple[float, float]:
         return math.nan, math.nan
     std = float(np.std(x, ddof=STD_DDOF)) if x.size > STD_DDOF else math.nan
     return float(np.mean(x)), std
+
+
+def _seed_set(seeds: Iterable[int]) -> set[int]:
+    out = set()
+    for s in seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+            raise ValueError(f"seeds must be non-negative integers, got {s!r}")
+        out.add(int(s))
+    if not out:
+        raise ValueError("seeds is empty: pass None for every seed")
+    return out
 
 
 # =====================================================================================
@@ -733,6 +746,7 @@ def table1(
     seed: int = BOOTSTRAP_SEED,
     test: str = "protocol",
     rows: Sequence[str] | None = None,
+    seeds: Iterable[int] | None = None,
 ) -> pd.DataFrame:
     """Table I: per row and env, Q_s5, Q_e5 and N̄_roll over seeds, beside the paper's.
 
@@ -742,6 +756,8 @@ def table1(
     rows, which share the tree, only when named).
     ``root`` may be several trees read as one (:data:`Roots`): e.g. the paper's
     five seeds and more seeds of some rows kept in a tree of their own.
+    ``seeds`` keeps only those seeds (default: every seed there), e.g. the same ten
+    seeds for every row when some rows have more.
 
     Only complete runs count unless ``include_partial`` (then a partial run's "last
     five" are the last five it has, a provisional number). Every row of
@@ -757,6 +773,9 @@ def table1(
         (median T) and ``rollouts_total`` (median).
     """
     per_seed = table1_seeds(root, envs=envs, tol=tol, test=test)
+    if seeds is not None:
+        keep = _seed_set(seeds)
+        per_seed = per_seed.loc[per_seed["seed"].isin(keep)]
     env_list = _envs(_roots(root), "table1", envs)
     rows = [r.name for r in PAPER_ROWS] if rows is None else list(rows)
     out = []
@@ -815,6 +834,67 @@ _TABLE1_COLUMNS = [
     "iterations",
     "rollouts_total",
 ]
+
+
+def paper_shortfalls(
+    table: pd.DataFrame, *, paper_seeds: int = PAPER_SEEDS
+) -> pd.DataFrame:
+    """The cells of a :func:`table1` frame whose mean is below the paper's, with a test.
+
+    Per cell with data and a paper value, per quantity (Q_s5, Q_e5), where our mean is
+    below the paper's: the shortfall and a one-sided Welch t-test from the two cells'
+    summary statistics (``scipy.stats.ttest_ind_from_stats``; ours over ``n_seeds``,
+    the paper's over ``paper_seeds`` with the std it prints), H1 ours below the
+    paper's. A small p says a shortfall is more than the two tables' spread over
+    seeds would give; with one seed of ours (no std) it is NaN.
+
+    Returns:
+        One row per short cell and quantity: ``row``, ``env``, ``quantity``, ``ours``,
+        ``ours_std``, ``n_seeds``, ``paper``, ``paper_std``, ``shortfall`` (paper −
+        ours, > 0), ``welch_t`` and ``welch_p``; ordered as the table, Q_s5 first.
+    """
+    if paper_seeds < 2:
+        raise ValueError(f"paper_seeds must be >= 2, got {paper_seeds}")
+    out = []
+    cells = table[table["n_seeds"] > 0]
+    for q in ("q_s5", "q_e5"):
+        for r in cells.itertuples(index=False):
+            ours, paper = getattr(r, f"{q}_mean"), getattr(r, f"paper_{q}_mean")
+            if not ours < paper:  # NaN (no paper value) is not a shortfall either
+                continue
+            ours_std, paper_std = getattr(r, f"{q}_std"), getattr(r, f"paper_{q}_std")
+            t = p = math.nan
+            if r.n_seeds > 1:
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    res = stats.ttest_ind_from_stats(
+                        ours,
+                        ours_std,
+                        r.n_seeds,
+                        paper,
+                        paper_std,
+                        paper_seeds,
+                        equal_var=False,
+                        alternative="less",
+                    )
+                t, p = float(res.statistic), float(res.pvalue)
+            out.append(
+                dict(
+                    row=r.row,
+                    env=r.env,
+                    quantity=q,
+                    ours=ours,
+                    ours_std=ours_std,
+                    n_seeds=int(r.n_seeds),
+                    paper=paper,
+                    paper_std=paper_std,
+                    shortfall=paper - ours,
+                    welch_t=t,
+                    welch_p=p,
+                )
+            )
+    cols = ["row", "env", "quantity", "ours", "ours_std", "n_seeds", "paper"]
+    cols += ["paper_std", "shortfall", "welch_t", "welch_p"]
+    return pd.DataFrame(out, columns=cols)
 
 
 def n_roll_summary(

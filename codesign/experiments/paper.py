@@ -17,6 +17,7 @@ __all__ = [
     "PAPER_ENV_IDS",
     "PAPER_N_ROLL",
     "PAPER_ROWS",
+    "PAPER_SEEDS",
     "PAPER_TABLE1",
     "PAPER_TRAIN_SIGMA",
     "PAPER_VARIANTS",
@@ -182,6 +183,9 @@ PAPER_TABLE1: dict[str, dict[str, PaperCell]] = {
         (0.75, 0.38, 0.73, 0.38),
     ),
 }
+
+#: Seeds behind each of the paper's Table I cells (the mean ± std it prints).
+PAPER_SEEDS = 5
 
 # N̄_roll of the paper, one per method ("the minimum average number of control policy
 # rollouts to achieve convergence"); the paper does not define it further and the

@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from results_tree import BUDGET, HIST, make_tree, write_result
+from scipy import stats
 
 from codesign.experiments import analysis, paper
 
@@ -120,6 +121,50 @@ def test_table1_reports_missing_and_partial(tree: Path) -> None:
     one = _cell(t, "bo_wlt1_b1")
     assert one["n_seeds"] == 1 and math.isnan(one["q_e5_std"])
     assert math.isnan(one["q_e5_ci_low"])
+
+
+def test_table1_keeps_the_seeds_asked(tree: Path) -> None:
+    t = analysis.table1(tree, seeds=[0, 2])
+    c = _cell(t, "mtbo_wlt1_b1")
+    assert c["n_seeds"] == 2 and c["seeds"] == [0, 2]
+    assert c["q_s5_mean"] == pytest.approx((0.52 + 0.68) / 2)
+    assert c["q_e5_mean"] == pytest.approx((0.84 + 0.8) / 2)
+    part = _cell(t, "mtbo_w1_b1")  # seed 3, the partial one, is not asked for
+    assert part["n_seeds"] == 2 and part["n_partial"] == 0
+    assert _cell(t, "bo_wlt1_b1")["seeds"] == [0]
+    assert _cell(analysis.table1(tree, seeds=[7]), "mtbo_wlt1_b1")["n_seeds"] == 0
+    everything = analysis.table1(tree)
+    pd.testing.assert_frame_equal(analysis.table1(tree, seeds=range(10)), everything)
+    for bad in ([], [-1], [1.5], [True]):
+        with pytest.raises(ValueError, match="seeds"):
+            analysis.table1(tree, seeds=bad)
+
+
+def test_paper_shortfalls_by_hand(tree: Path) -> None:
+    s = analysis.paper_shortfalls(analysis.table1(tree))
+    # Below the paper (VPush): Q_s5 of all five rows with data (GA's 0.7533 against
+    # 0.78), Q_e5 of all but GA's (0.8667 against 0.79); the empty rows not at all.
+    rows = ["mtbo_wlt1_b1", "mtbo_w1_b1", "bo_wlt1_b1", "bo_w1_b1", "ga_wlt1_b1"]
+    expected = [(r, "q_s5") for r in rows] + [(r, "q_e5") for r in rows[:4]]
+    assert list(zip(s["row"], s["quantity"], strict=True)) == expected
+    assert (s["shortfall"] > 0).all()
+    c = s[(s["row"] == "mtbo_wlt1_b1") & (s["quantity"] == "q_e5")].iloc[0]
+    ours = np.array([0.84, 0.9, 0.8])
+    m, v = ours.mean(), ours.var(ddof=1) / 3
+    pv = 0.03**2 / 5  # the paper's std over its five seeds
+    t = (m - 0.85) / math.sqrt(v + pv)
+    df = (v + pv) ** 2 / (v**2 / 2 + pv**2 / 4)  # Welch–Satterthwaite
+    assert (c["ours"], c["paper"], c["n_seeds"]) == (pytest.approx(m), 0.85, 3)
+    assert c["shortfall"] == pytest.approx(0.85 - m)
+    assert c["welch_t"] == pytest.approx(t)
+    assert c["welch_p"] == pytest.approx(stats.t.cdf(t, df))
+    one = s[(s["row"] == "bo_wlt1_b1") & (s["quantity"] == "q_e5")].iloc[0]
+    assert one["n_seeds"] == 1 and math.isnan(one["welch_p"])  # no std of ours
+    # With the paper's std taken as over two seeds the test is wider: p grows.
+    wide = analysis.paper_shortfalls(analysis.table1(tree), paper_seeds=2)
+    assert wide.loc[c.name, "welch_p"] > c["welch_p"]
+    with pytest.raises(ValueError, match="paper_seeds"):
+        analysis.paper_shortfalls(analysis.table1(tree), paper_seeds=1)
 
 
 def test_coverage_reports_missing_partial_complete(tree: Path) -> None:
