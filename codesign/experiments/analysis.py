@@ -223,20 +223,34 @@ def _cells(base: Path, known: Sequence[str]) -> list[str]:
 
 
 def _sigma_files(
-    tree: Path, kind: str, envs: Iterable[str] | None, known: Sequence[str]
+    root: Roots, kind: str, envs: Iterable[str] | None, known: Sequence[str]
 ) -> Iterator[tuple[str, str, int, Path]]:
     """``(env, cell, seed, path)`` of every ``<tree>/<kind>/<env>/<cell>/seed<k>/
-    sigma<σ>.json`` (the per-σ_ε files of Fig. 6 and of the stress test), cells in
-    :func:`_cells` order, then seeds, then σ_ε."""
-    for env in _envs(tree, kind, envs):
-        base = tree / kind / env
-        for cell in _cells(base, known):
-            for seed_dir in _subdirs(base / cell):
-                seed = _seed_of(seed_dir.name)
-                if seed is None:
-                    continue
-                for path in sorted(seed_dir.glob("sigma*.json")):
-                    if _SIGMA_RE.match(path.name):
+    sigma<σ>.json`` (the per-σ_ε files of Fig. 6 and of the stress test) of every
+    tree, tree by tree; within one, cells in :func:`_cells` order, then seeds, then σ_ε.
+
+    Raises:
+        ValueError: A seed's file at one σ_ε is in two of the trees.
+    """
+    where: dict[tuple[str, str, int, str], Path] = {}
+    for tree in _roots(root):
+        for env in _envs(tree, kind, envs):
+            base = tree / kind / env
+            for cell in _cells(base, known):
+                for seed_dir in _subdirs(base / cell):
+                    seed = _seed_of(seed_dir.name)
+                    if seed is None:
+                        continue
+                    for path in sorted(seed_dir.glob("sigma*.json")):
+                        if not _SIGMA_RE.match(path.name):
+                            continue
+                        key = (env, cell, seed, path.name)
+                        if key in where:
+                            raise ValueError(
+                                f"{env} {cell} seed {seed} {path.stem} is in two "
+                                f"results trees: {where[key]} and {path}"
+                            )
+                        where[key] = path
                         yield env, cell, seed, path
 
 
@@ -377,17 +391,23 @@ def fig5_curves(
 # =====================================================================================
 # Fig. 6: success rate against the test disturbance
 # =====================================================================================
-def fig6_points(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
+def fig6_points(root: Roots, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
     """Every Fig. 6 evaluation under ``<root>/fig6``, one row per (seed, σ) file.
+
+    ``root`` is one results tree or several (e.g. more seeds' sweeps kept apart).
 
     Returns:
         Columns ``env``, ``variant``, ``seed``, ``sigma``, ``n`` (rollouts asked),
         ``n_done`` (rollouts recorded), ``successes``, ``success_rate``
-        (successes / n_done) and ``complete`` (all ``n`` rollouts recorded).
+        (successes / n_done) and ``complete`` (all ``n`` rollouts recorded); sorted
+        by env, variant (the paper's order), seed and σ.
+
+    Raises:
+        ValueError: A seed's point at one σ is in two of the trees.
     """
     rows = []
     known = [v.name for v in PAPER_VARIANTS]
-    for env, variant, seed, path in _sigma_files(Path(root), "fig6", envs, known):
+    for env, variant, seed, path in _sigma_files(root, "fig6", envs, known):
         data = _read_json(path)
         if data is None:
             continue
@@ -408,16 +428,31 @@ def fig6_points(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.Da
         )
     cols = ["env", "variant", "seed", "sigma", "n", "n_done", "successes"]
     cols += ["success_rate", "complete"]
-    return pd.DataFrame(rows, columns=cols)
+    frame = pd.DataFrame(rows, columns=cols)
+    if frame.empty:
+        return frame
+    order = {v: i for i, v in enumerate(known)}
+    keys = pd.DataFrame(
+        dict(
+            e=frame["env"].map(_env_key),
+            v=frame["variant"].map(lambda v: (order.get(v, len(order)), v)),
+            s=frame["seed"],
+            g=frame["sigma"],
+        )
+    )
+    idx = keys.sort_values(["e", "v", "s", "g"], kind="stable").index
+    return frame.loc[idx].reset_index(drop=True)
 
 
 def fig6_curves(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     complete_only: bool = True,
 ) -> pd.DataFrame:
     """Fig. 6's curves: per env, variant and σ, success rate over seeds.
+
+    ``root`` is one results tree or several (:func:`fig6_points`).
 
     Returns:
         Columns ``env``, ``variant``, ``sigma``, ``mean`` and ``std`` (over the seeds'
@@ -1190,20 +1225,11 @@ def stress_seeds(
     """
     roots = _roots(root)
     out: list[dict[str, Any]] = []
-    where: dict[tuple[str, str, int, str], Path] = {}
     known = [r.name for r in PAPER_ROWS]
-    for tree in roots:
-        for env, row, seed, path in _sigma_files(tree, "stress", envs, known):
-            key = (env, row, seed, path.name)
-            if key in where:
-                raise ValueError(
-                    f"{env} {row} seed {seed} {path.stem} is in two results trees: "
-                    f"{where[key]} and {path}"
-                )
-            where[key] = path
-            data = _read_json(path)
-            if data is not None:
-                out.append(_stress_point(env, row, seed, data))
+    for env, row, seed, path in _sigma_files(roots, "stress", envs, known):
+        data = _read_json(path)
+        if data is not None:
+            out.append(_stress_point(env, row, seed, data))
     if with_retest:
         re_ = retest_seeds(roots, envs=envs)
         for r in re_[re_["sigma"].notna()].itertuples(index=False):
@@ -1401,7 +1427,7 @@ def _seed_rates(points: pd.DataFrame, sigmas: Sequence[float]) -> np.ndarray:
 
 
 def claim_b(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     reference: str = "rob1-pert1",
@@ -1412,7 +1438,8 @@ def claim_b(
     σ > 0 points of the sweep that every compared seed of both variants has;
     ``"train"`` = the success rate at the sweep point nearest the env's training σ_ε
     (:data:`~codesign.experiments.paper.PAPER_TRAIN_SIGMA`; column ``sigma``). H1: the
-    reference variant is greater (one-sided), against each other variant.
+    reference variant is greater (one-sided), against each other variant. ``root``
+    is one results tree or several (:func:`fig6_points`).
 
     Returns:
         One row per (env, other variant, aggregate): ``sigma`` (``nan`` for the sweep),

@@ -641,6 +641,31 @@ def test_stress_points_of_several_trees_read_as_one(tmp_path: Path) -> None:
         analysis.stress_seeds([first, whole], with_retest=False)
 
 
+def test_fig6_points_of_several_trees_read_as_one(tmp_path: Path) -> None:
+    """Moving some seeds' sweeps into a second tree changes nothing read from both."""
+    whole = make_tree(tmp_path / "whole")
+    first = make_tree(tmp_path / "first")
+    second = tmp_path / "second"
+    moved = sorted(first.glob("fig6/VPush/rob1-pert1/seed[12]")) + sorted(
+        first.glob("fig6/VPush/rob0-pert1/seed2")
+    )
+    for path in moved:
+        dest = second / path.relative_to(first)
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        path.rename(dest)
+    assert len(moved) == 3
+    one = analysis.fig6_points(whole)
+    assert len(analysis.fig6_points(first)) < len(one)
+    both = [first, second]
+    pd.testing.assert_frame_equal(analysis.fig6_points(both), one)
+    pd.testing.assert_frame_equal(
+        analysis.fig6_curves(both), analysis.fig6_curves(whole)
+    )
+    pd.testing.assert_frame_equal(analysis.claim_b(both), analysis.claim_b(whole))
+    with pytest.raises(ValueError, match=r"rob1-pert1 seed 1 sigma0\.00 is in two"):
+        analysis.fig6_points([second, whole])
+
+
 def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
     """5 + 5 seeds: exact enumeration; 13 + 13 (10.4M splits, which exhausted the
     memory when enumerated): a seeded random permutation test, repeatable and close
