@@ -176,16 +176,19 @@ def _evaluations_to(result, problem, beta: float, target: float) -> float:
     return float(hits[0]) if hits else np.inf
 
 
-def test_mtbo_beats_random_search_and_reaches_regret_before_the_ga(
-    fast_mtbo, finite2
-) -> None:
+def test_mtbo_beats_random_search_and_reaches_regret_before_the_ga(finite2) -> None:
     # 18 evaluated pairs each: 18 MTBO iterations, 9 random designs x 2 tasks; the
     # stated regret is 0.1 (the optimum is 0.64, a random design's median regret 0.48).
+    # MTBO at the library's defaults (MTBOConfig()), the claim being about the method
+    # as shipped: with fast_mtbo (2 restarts from 64 raw samples, short fits) seed 0
+    # stalled at regret 0.31 on an AMD EPYC VM, and with only its acquisition raised to
+    # the defaults seed 1 missed the target, so fast_mtbo is an optimiser at its edge.
+    config = MTBOConfig()
     beta, n_eval, target = 1.0, 18, 0.1
     mtbo_regret, random_regret, mtbo_n, ga_n = [], [], [], []
     for seed in range(3):
         m = optimize(
-            finite2, "mtbo", budget=n_eval, beta=beta, seed=seed, config=fast_mtbo
+            finite2, "mtbo", budget=n_eval, beta=beta, seed=seed, config=config
         )
         r = optimize(finite2, "random", budget=n_eval // 2, beta=beta, seed=seed)
         g = optimize(finite2, "ga", budget=25, beta=beta, seed=seed)
