@@ -54,7 +54,7 @@ import pandas as pd
 from scipy import stats
 
 from codesign.bo import OptimizationResult
-from codesign.experiments.config import FACTORIAL_METHODS, factorial_rows
+from codesign.experiments.config import DESIGN_ROWS, FACTORIAL_METHODS, factorial_rows
 from codesign.experiments.paper import (
     PAPER_ENVS,
     PAPER_N_ROLL,
@@ -92,6 +92,7 @@ __all__ = [
     "fig6_curves",
     "fig6_points",
     "fig7_snapshots",
+    "final_designs",
     "load_table1_runs",
     "n_roll",
     "n_roll_summary",
@@ -633,6 +634,91 @@ def load_table1_runs(
             done = bool(unit["complete"]) if unit and "complete" in unit else None
             runs[seed] = (res, res.finished if done is None else done)
     return {k: dict(sorted(v.items())) for k, v in out.items()}
+
+
+def final_designs(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    rows: Iterable[str] | None = None,
+    k: int = FIRST_LAST_K,
+    bound_tol: float = 0.02,
+) -> pd.DataFrame:
+    """Where the runs' d_i* land in the design box over their last ``k`` iterations.
+
+    The iterations behind Q_e5: one record per (env, row, seed, iteration), with d_i*
+    by coordinate (the design space's parameter names; a frame of several envs has
+    the union of their names, NaN where an env lacks one), its test success, and
+    whether it sits on the box's boundary. Useful to see what an objective does to
+    the chosen designs (for example, whether a robustness term pushes them to a bound).
+
+    Args:
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one in the trees).
+        rows: Table I or factorial row names (default: every row in the trees).
+        k: Trailing iterations per run (default: Q_e5's five).
+        bound_tol: A coordinate within this fraction of its range from a bound
+            counts as at the bound.
+
+    Returns:
+        Columns ``env``, ``row``, ``method``, ``w_lt1``, ``policy`` (the row's
+        training variant; NaN for a row the config does not know), ``seed``,
+        ``complete``, ``iteration``, the design's coordinates, ``test_success``,
+        ``at_bound`` (bool) and ``bounds_hit`` (the coordinates at a bound, as
+        ``"name=low"`` / ``"name=high"`` joined by ``", "``; ``""`` for none).
+
+    Raises:
+        ValueError: ``k`` is below 1 or ``bound_tol`` is outside [0, 0.5).
+    """
+    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
+        raise ValueError(f"k must be an integer >= 1, got {k!r}")
+    if not 0.0 <= float(bound_tol) < 0.5:
+        raise ValueError(f"bound_tol must be in [0, 0.5), got {bound_tol!r}")
+    keep = None if rows is None else set(rows)
+    out: list[dict[str, Any]] = []
+    names: list[str] = []
+    for (env, row), runs in load_table1_runs(root, envs=envs).items():
+        if keep is not None and row not in keep:
+            continue
+        spec = DESIGN_ROWS.get(row)
+        for seed, (res, done) in sorted(runs.items()):
+            params = res.problem.get("design_space", {}).get("parameters", [])
+            pnames = [str(p["name"]) for p in params]
+            names += [n for n in pnames if n not in names]
+            for rec in res.iterations[-k:]:
+                d = [float(v) for v in rec.best_design]
+                if len(d) != len(params):
+                    raise ValueError(
+                        f"{env}/{row} seed {seed}: d_i* has {len(d)} coordinates, "
+                        f"its design space {len(params)}"
+                    )
+                hit = []
+                for v, p in zip(d, params, strict=True):
+                    lo, hi = float(p["low"]), float(p["high"])
+                    tol = bound_tol * (hi - lo)
+                    if v <= lo + tol:
+                        hit.append(f"{p['name']}=low")
+                    elif v >= hi - tol:
+                        hit.append(f"{p['name']}=high")
+                out.append(
+                    dict(
+                        env=env,
+                        row=row,
+                        method=spec.method if spec else res.method,
+                        w_lt1=spec.w_lt1 if spec else math.nan,
+                        policy=spec.variant if spec else math.nan,
+                        seed=seed,
+                        complete=bool(done),
+                        iteration=int(rec.iteration),
+                        **dict(zip(pnames, d, strict=True)),
+                        test_success=float(rec.test_success),
+                        at_bound=bool(hit),
+                        bounds_hit=", ".join(hit),
+                    )
+                )
+    cols = ["env", "row", "method", "w_lt1", "policy", "seed", "complete", "iteration"]
+    cols += [*names, "test_success", "at_bound", "bounds_hit"]
+    return pd.DataFrame(out, columns=cols)
 
 
 def retest_seeds(root: Roots, *, envs: Iterable[str] | None = None) -> pd.DataFrame:

@@ -44,6 +44,7 @@ __all__ = [
     "plot_fig5",
     "plot_fig6",
     "plot_fig7",
+    "plot_final_designs",
     "plot_stress",
     "plot_table1",
     "table1_display",
@@ -414,6 +415,106 @@ def plot_factorial(
     handles, labels = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=7)
     fig.tight_layout(rect=(0, 0, 1, 0.9 if len(envs) == 1 else 0.94))
+    return _save(fig, path)
+
+
+def _design_space_of(env: str) -> Any:
+    from codesign.envs import env_class
+
+    env_id = next((e for e in PAPER_ENV_IDS if env_short(e) == env), None)
+    return None if env_id is None else env_class(env_id).design_space
+
+
+def plot_final_designs(
+    source: pd.DataFrame,
+    path: str | Path,
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    rows: Sequence[str] | None = None,
+) -> Path:
+    """Where each run's d_i* ends, one panel per row, in the design box (PNG + PDF).
+
+    Per seed one point: d_i* of the run's last iteration, coloured by the mean test
+    success of its last iterations in ``source`` (with the default ``k``, the seed's
+    Q_e5); the box is the design space's bounds. Panel titles give the seed count and
+    how many of the frame's records sit at a bound (``at_bound``).
+
+    Args:
+        source: A :func:`~codesign.experiments.analysis.final_designs` frame of one env.
+        path: The PNG to write (a PDF is written beside it).
+        x, y: Design coordinates on the axes (default: the design space's first two;
+            a 1-D design is drawn against the test success).
+        rows: The rows, one panel each, in this order (default: the frame's rows).
+
+    Raises:
+        ValueError: The frame holds several envs, or ``x`` / ``y`` is not a coordinate.
+    """
+    if source.empty:
+        fig, axes = _subplots(1, 1, (6, 2.5))
+        _no_data(axes[0][0], "no runs")
+        return _save(fig, path)
+    envs = sorted(set(source["env"]))
+    if len(envs) != 1:
+        raise ValueError(f"plot_final_designs draws one env at a time, got {envs}")
+    env = envs[0]
+    space = _design_space_of(env)
+    names = list(space.names) if space is not None else []
+    x = x if x is not None else (names[0] if names else None)
+    y = y if y is not None else (names[1] if len(names) > 1 else None)
+    for c in (x, y):
+        if c is not None and c not in source.columns:
+            raise ValueError(f"{c!r} is not a design coordinate of {env}: {names}")
+    if x is None:
+        raise ValueError(f"no design coordinates known for {env}; pass x (and y)")
+    rows = list(rows) if rows is not None else list(dict.fromkeys(source["row"]))
+    n = len(rows)
+    cols = min(n, 4)
+    fig, axes = _subplots(-(-n // cols), cols, (2.7 * cols + 1.0, 2.9 * -(-n // cols)))
+    fig.set_layout_engine("constrained")
+    mappable = None
+    for i, row in enumerate(rows):
+        ax = axes[i // cols][i % cols]
+        here = source[source["row"] == row].sort_values(["seed", "iteration"])
+        if here.empty:
+            _no_data(ax, f"{row}: no runs")
+            continue
+        per_seed = here.groupby("seed").agg(
+            px=(x, "last"),
+            py=(y, "last") if y is not None else ("test_success", "mean"),
+            q=("test_success", "mean"),
+        )
+        mappable = ax.scatter(
+            per_seed["px"],
+            per_seed["py"],
+            c=per_seed["q"],
+            cmap="viridis",
+            vmin=0.8,
+            vmax=1.0,
+            s=28,
+            edgecolor="black",
+            linewidth=0.4,
+        )
+        if space is not None:
+            k = names.index(x)
+            lo, hi = space.low, space.high
+            ax.axvline(lo[k], color="0.5", lw=0.8, ls="--")
+            ax.axvline(hi[k], color="0.5", lw=0.8, ls="--")
+            if y is not None:
+                ax.axhline(lo[names.index(y)], color="0.5", lw=0.8, ls="--")
+                ax.axhline(hi[names.index(y)], color="0.5", lw=0.8, ls="--")
+        ax.set_xlabel(x)
+        ax.set_ylabel(y if y is not None else "test success (mean of last k)")
+        bound = int(here["at_bound"].sum())
+        ax.set_title(
+            f"{row}\n{len(per_seed)} seeds; {bound} of {len(here)} d_i* at a bound",
+            fontsize=8,
+        )
+    for j in range(n, axes.size):
+        axes[j // cols][j % cols].set_visible(False)
+    if mappable is not None:
+        fig.colorbar(mappable, ax=axes.ravel().tolist(), label="test success")
+    fig.suptitle(f"{ENV_LABELS.get(env, env)}: final d_i* per seed", fontsize=9)
     return _save(fig, path)
 
 

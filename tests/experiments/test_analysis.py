@@ -698,3 +698,80 @@ def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
     pd.testing.assert_frame_equal(first, mwu_p(large)[0])
     assert 0.0 < p < 1.0
     assert p == pytest.approx(exact, abs=0.005)
+
+
+# -- where the runs' d_i* land --------------------------------------------------------
+def _write_designs(root: Path, row: str, seed: int, designs: list[list[float]]) -> None:
+    from codesign.bo import IterationRecord, OptimizationResult
+
+    space = {
+        "parameters": [
+            {"name": "l6", "low": 0.03, "high": 0.06},
+            {"name": "kappa", "low": 0.0, "high": 30.0},
+        ]
+    }
+    recs = [
+        IterationRecord(
+            iteration=i,
+            designs=[d],
+            tasks=[0.01],
+            scores=[0.5],
+            stderr=None,
+            rollouts=10,
+            rollouts_total=10 * (i + 1),
+            best_design=d,
+            best_value=0.5,
+            test_success=0.8 + 0.04 * i,
+            wall_time_s=0.1,
+        )
+        for i, d in enumerate(designs)
+    ]
+    path = root / "table1" / "Scoop" / row / f"seed{seed}.json"
+    res = OptimizationResult(
+        method=row.split("_")[0],
+        config={},
+        seed=seed,
+        beta=1.0,
+        budget=len(designs),
+        problem={"env_id": "codesign/Scoop-v0", "design_space": space},
+        iterations=recs,
+    )
+    res.save(path)
+    unit = {"unit": {"seed": seed}, "complete": True, "versions": {}, "git": "x"}
+    path.with_name(f"seed{seed}.unit.json").write_text(json.dumps(unit))
+
+
+def test_final_designs_by_hand(tmp_path: Path) -> None:
+    # Six iterations; the last five are 1..5. Bounds within 2% of the range count:
+    # 0.0305 is 0.0005 above 0.03 (range 0.03: tolerance 0.0006), 29.5 is 0.5 below 30
+    # (tolerance 0.6), 29.0 is not.
+    designs = [[0.045, 15.0], [0.045, 15.0], [0.0305, 29.5], [0.06, 0.0], [0.05, 29.0]]
+    _write_designs(tmp_path, "mtbo_wlt1_b1", 0, [[0.04, 10.0], *designs])
+    _write_designs(tmp_path, "bo_w1_b1_rob1", 3, designs[:2])
+    fd = analysis.final_designs(tmp_path)
+    m = fd[fd["row"] == "mtbo_wlt1_b1"]
+    assert m["iteration"].tolist() == [1, 2, 3, 4, 5]
+    assert m["l6"].tolist() == pytest.approx([d[0] for d in designs])
+    assert m["kappa"].tolist() == pytest.approx([d[1] for d in designs])
+    assert m["test_success"].tolist() == pytest.approx([0.84, 0.88, 0.92, 0.96, 1.0])
+    assert m["bounds_hit"].tolist() == [
+        "",
+        "",
+        "l6=low, kappa=high",
+        "l6=high, kappa=low",
+        "",
+    ]
+    assert m["at_bound"].tolist() == [False, False, True, True, False]
+    assert set(m["w_lt1"]) == {True} and set(m["policy"]) == {"rob1-pert1"}
+    b = fd[fd["row"] == "bo_w1_b1_rob1"]  # an off-paper row: w = 1, rob1-pert1
+    assert b["seed"].tolist() == [3, 3] and b["method"].tolist() == ["bo", "bo"]
+    assert set(b["w_lt1"]) == {False} and set(b["policy"]) == {"rob1-pert1"}
+    # k, rows and a tighter tolerance
+    one = analysis.final_designs(tmp_path, rows=["mtbo_wlt1_b1"], k=1, bound_tol=0.0)
+    assert one["iteration"].tolist() == [5] and not one["at_bound"].any()
+    tight = analysis.final_designs(tmp_path, rows=["mtbo_wlt1_b1"], bound_tol=0.01)
+    assert tight["bounds_hit"].tolist()[2:4] == ["", "l6=high, kappa=low"]
+    for bad in ({"k": 0}, {"k": 1.5}, {"bound_tol": 0.5}, {"bound_tol": -0.1}):
+        with pytest.raises(ValueError):
+            analysis.final_designs(tmp_path, **bad)
+    assert analysis.final_designs(tmp_path, envs=["VPush"]).empty

@@ -154,3 +154,37 @@ def test_fig7_for_all_four_envs(tmp_path: Path) -> None:
     snaps = analysis.fig7_snapshots(tmp_path, "Scoop")
     assert [s.iteration for s in snaps] == [0, 2, 4]
     assert [s.test_success for s in snaps] == [0.3, 0.5, 0.8]
+
+
+def test_plot_final_designs(tmp_path: Path) -> None:
+    def frame(env: str, names: list[str], designs: list[list[float]]) -> pd.DataFrame:
+        recs = [
+            dict(
+                env=env,
+                row=row,
+                seed=seed,
+                iteration=it,
+                **dict(zip(names, d, strict=True)),
+                test_success=0.9,
+                at_bound=False,
+            )
+            for row in ("mtbo_wlt1_b1", "mtbo_w1_b1")
+            for seed in (0, 1)
+            for it, d in enumerate(designs)
+        ]
+        return pd.DataFrame(recs)
+
+    scoop = frame("Scoop", ["l6", "kappa"], DESIGNS["Scoop"])
+    _png_ok(figures.plot_final_designs(scoop, tmp_path / "scoop.png"))
+    assert (tmp_path / "scoop.pdf").is_file()
+    # one panel per asked row, a row without runs says so
+    rows = ["mtbo_w1_b1", "bo_w1_b1"]
+    _png_ok(figures.plot_final_designs(scoop, tmp_path / "two.png", rows=rows))
+    (name,) = env_class("codesign/VPush-v0").design_space.names
+    vpush = frame("VPush", [name], DESIGNS["VPush"])  # 1-D: against test success
+    _png_ok(figures.plot_final_designs(vpush, tmp_path / "vpush.png"))
+    _png_ok(figures.plot_final_designs(scoop.iloc[:0], tmp_path / "empty.png"))
+    with pytest.raises(ValueError, match="one env at a time"):
+        figures.plot_final_designs(pd.concat([scoop, vpush]), tmp_path / "x.png")
+    with pytest.raises(ValueError, match="not a design coordinate"):
+        figures.plot_final_designs(scoop, tmp_path / "x.png", y="alpha")
