@@ -668,7 +668,9 @@ def final_designs(
         ``"name=low"`` / ``"name=high"`` joined by ``", "``; ``""`` for none).
 
     Raises:
-        ValueError: ``k`` is below 1 or ``bound_tol`` is outside [0, 0.5).
+        ValueError: ``k`` is below 1 or ``bound_tol`` is outside [0, 0.5), or a
+            run's d_i* does not match the design space its result records (one
+            written without ``problem["design_space"]`` records none).
     """
     if isinstance(k, bool) or not isinstance(k, int) or k < 1:
         raise ValueError(f"k must be an integer >= 1, got {k!r}")
@@ -690,7 +692,7 @@ def final_designs(
                 if len(d) != len(params):
                     raise ValueError(
                         f"{env}/{row} seed {seed}: d_i* has {len(d)} coordinates, "
-                        f"its design space {len(params)}"
+                        f"the design space its result records {len(params)}"
                     )
                 hit = []
                 for v, p in zip(d, params, strict=True):

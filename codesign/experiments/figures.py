@@ -419,6 +419,7 @@ def plot_factorial(
 
 
 def _design_space_of(env: str) -> Any:
+    """The design space of a paper env (short name), or ``None`` for another env."""
     from codesign.envs import env_class
 
     env_id = next((e for e in PAPER_ENV_IDS if env_short(e) == env), None)
@@ -718,12 +719,9 @@ def draw_design(
 
 
 def _design_text(env: str, design: Sequence[float]) -> str:
-    from codesign.envs import env_class
-
-    env_id = next((e for e in PAPER_ENV_IDS if env_short(e) == env), None)
-    if env_id is None:
+    space = _design_space_of(env)
+    if space is None:
         return ", ".join(f"{v:.3g}" for v in design)
-    space = env_class(env_id).design_space
     return ", ".join(f"{n}={v:.3g}" for n, v in zip(space.names, design, strict=True))
 
 

@@ -775,3 +775,9 @@ def test_final_designs_by_hand(tmp_path: Path) -> None:
         with pytest.raises(ValueError):
             analysis.final_designs(tmp_path, **bad)
     assert analysis.final_designs(tmp_path, envs=["VPush"]).empty
+
+
+def test_final_designs_needs_the_recorded_design_space(tree: Path) -> None:
+    # The hand-made tree's results record no design space: a clear error, not a guess.
+    with pytest.raises(ValueError, match="design space its result records 0"):
+        analysis.final_designs(tree)
