@@ -438,8 +438,9 @@ def plot_final_designs(
 
     Per seed one point: d_i* of the run's last iteration, coloured by the mean test
     success of its last iterations in ``source`` (with the default ``k``, the seed's
-    Q_e5); the box is the design space's bounds. Panel titles give the seed count and
-    how many of the frame's records sit at a bound (``at_bound``).
+    Q_e5; one scale for all panels, from 0.8 or the lowest seed's mean, whichever is
+    lower, to 1); the box is the design space's bounds. Panel titles give the seed
+    count and how many of the frame's records sit at a bound (``at_bound``).
 
     Args:
         source: A :func:`~codesign.experiments.analysis.final_designs` frame of one env.
@@ -473,6 +474,9 @@ def plot_final_designs(
     cols = min(n, 4)
     fig, axes = _subplots(-(-n // cols), cols, (2.7 * cols + 1.0, 2.9 * -(-n // cols)))
     fig.set_layout_engine("constrained")
+    # One colour scale for every panel, down to the lowest seed's mean.
+    means = source.groupby(["row", "seed"])["test_success"].mean()
+    vmin = min(0.8, math.floor(float(means.min()) * 20) / 20)
     mappable = None
     for i, row in enumerate(rows):
         ax = axes[i // cols][i % cols]
@@ -490,7 +494,7 @@ def plot_final_designs(
             per_seed["py"],
             c=per_seed["q"],
             cmap="viridis",
-            vmin=0.8,
+            vmin=vmin,
             vmax=1.0,
             s=28,
             edgecolor="black",

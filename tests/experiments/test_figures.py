@@ -182,6 +182,7 @@ def test_plot_final_designs(tmp_path: Path) -> None:
     _png_ok(figures.plot_final_designs(scoop, tmp_path / "two.png", rows=rows))
     (name,) = env_class("codesign/VPush-v0").design_space.names
     vpush = frame("VPush", [name], DESIGNS["VPush"])  # 1-D: against test success
+    vpush["test_success"] = 0.3  # below the colour scale's default floor of 0.8
     _png_ok(figures.plot_final_designs(vpush, tmp_path / "vpush.png"))
     _png_ok(figures.plot_final_designs(scoop.iloc[:0], tmp_path / "empty.png"))
     with pytest.raises(ValueError, match="one env at a time"):
