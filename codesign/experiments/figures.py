@@ -472,7 +472,8 @@ def plot_final_designs(
     rows = list(rows) if rows is not None else list(dict.fromkeys(source["row"]))
     n = len(rows)
     cols = min(n, 4)
-    fig, axes = _subplots(-(-n // cols), cols, (2.7 * cols + 1.0, 2.9 * -(-n // cols)))
+    n_rows = -(-n // cols)
+    fig, axes = _subplots(n_rows, cols, (2.7 * cols + 1.0, 2.9 * n_rows))
     fig.set_layout_engine("constrained")
     # One colour scale for every panel, down to the lowest seed's mean.
     means = source.groupby(["row", "seed"])["test_success"].mean()

@@ -12,6 +12,7 @@ import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from codesign.bo import IterationRecord, OptimizationResult
 from codesign.policy.trainer import LOG_FIELDS
@@ -60,8 +61,12 @@ def write_result(
     history: Sequence[float],
     complete: bool,
     designs: Sequence[Sequence[float]] | None = None,
+    problem: dict[str, Any] | None = None,
 ) -> OptimizationResult:
-    """One ``seed<k>.json`` and its ``seed<k>.unit.json``; d_i* from ``designs``."""
+    """One ``seed<k>.json`` and its ``seed<k>.unit.json``; d_i* from ``designs``.
+
+    ``problem`` is the result's problem description (default: VPush's env id only).
+    """
     r = ROLLOUTS_PER_ITER[method]
     if designs is None:
         designs = [_design(i, seed) for i in range(len(history))]
@@ -87,7 +92,7 @@ def write_result(
         seed=seed,
         beta=1.0,
         budget=BUDGET,
-        problem={"env_id": "codesign/VPush-v0"},
+        problem=problem if problem is not None else {"env_id": "codesign/VPush-v0"},
         iterations=recs,
     )
     res.save(path)

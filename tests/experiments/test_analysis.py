@@ -701,44 +701,24 @@ def test_mann_whitney_exact_for_small_groups_seeded_random_beyond() -> None:
 
 
 # -- where the runs' d_i* land --------------------------------------------------------
-def _write_designs(root: Path, row: str, seed: int, designs: list[list[float]]) -> None:
-    from codesign.bo import IterationRecord, OptimizationResult
-
-    space = {
+_SCOOP_PROBLEM = {
+    "env_id": "codesign/Scoop-v0",
+    "design_space": {
         "parameters": [
             {"name": "l6", "low": 0.03, "high": 0.06},
             {"name": "kappa", "low": 0.0, "high": 30.0},
         ]
-    }
-    recs = [
-        IterationRecord(
-            iteration=i,
-            designs=[d],
-            tasks=[0.01],
-            scores=[0.5],
-            stderr=None,
-            rollouts=10,
-            rollouts_total=10 * (i + 1),
-            best_design=d,
-            best_value=0.5,
-            test_success=0.8 + 0.04 * i,
-            wall_time_s=0.1,
-        )
-        for i, d in enumerate(designs)
-    ]
+    },
+}
+
+
+def _write_designs(root: Path, row: str, seed: int, designs: list[list[float]]) -> None:
+    """A complete Scoop run of ``row`` whose d_i* are ``designs``; test success
+    0.8 + 0.04 i at iteration i."""
     path = root / "table1" / "Scoop" / row / f"seed{seed}.json"
-    res = OptimizationResult(
-        method=row.split("_")[0],
-        config={},
-        seed=seed,
-        beta=1.0,
-        budget=len(designs),
-        problem={"env_id": "codesign/Scoop-v0", "design_space": space},
-        iterations=recs,
-    )
-    res.save(path)
-    unit = {"unit": {"seed": seed}, "complete": True, "versions": {}, "git": "x"}
-    path.with_name(f"seed{seed}.unit.json").write_text(json.dumps(unit))
+    history = [0.8 + 0.04 * i for i in range(len(designs))]
+    method = row.split("_")[0]
+    write_result(path, method, seed, history, True, designs, problem=_SCOOP_PROBLEM)
 
 
 def test_final_designs_by_hand(tmp_path: Path) -> None:
