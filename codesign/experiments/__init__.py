@@ -50,6 +50,7 @@ if TYPE_CHECKING:
         Table1Row,
         TrainingSettings,
         experiment_config,
+        factorial_rows,
     )
     from codesign.experiments.design import (
         PAPER_SETTINGS,
@@ -128,6 +129,7 @@ _LAZY: dict[str, str] = {
     "coverage_summary": "codesign.experiments.analysis",
     "draw_design": "codesign.experiments.figures",
     "experiment_config": "codesign.experiments.config",
+    "factorial_rows": "codesign.experiments.config",
     "fig5_curves": "codesign.experiments.analysis",
     "fig6_curves": "codesign.experiments.analysis",
     "fig7_snapshots": "codesign.experiments.analysis",
@@ -203,6 +205,7 @@ __all__ = [
     "coverage_summary",
     "draw_design",
     "experiment_config",
+    "factorial_rows",
     "fig5_curves",
     "fig6_curves",
     "fig7_snapshots",
