@@ -354,11 +354,22 @@ def build_parser() -> argparse.ArgumentParser:
         "method at beta = 1, the paper's w < 1 and w = 1 rows and two off-paper rows "
         "that pair each w with the other policy (claim (a) as w x policy); stress "
         "adds to the factorial the Q_e5 of every run at other disturbances (sigma "
-        "0 and the top of the env's Fig. 6 sweep), with the retest's rollouts.",
+        "0 and the top of the env's Fig. 6 sweep), with the retest's rollouts; "
+        "landscape tests each policy (per variant and seed) on every design of a grid "
+        "over the design box, success and q_rob per rollout.",
     )
     p.add_argument(
         "kind",
-        choices=["fig5", "fig6", "table1", "fig7", "retest", "factorial", "stress"],
+        choices=[
+            "fig5",
+            "fig6",
+            "table1",
+            "fig7",
+            "retest",
+            "factorial",
+            "stress",
+            "landscape",
+        ],
     )
     p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
     p.add_argument("--env", nargs="+", help="environments (default: the preset's)")
@@ -366,8 +377,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--variants",
         nargs="+",
-        help="fig5/fig6 variants: rob1-pert1 rob0-pert1 rob1-pert0 rob0-pert0 "
-        "(default: all)",
+        help="fig5/fig6/landscape variants: rob1-pert1 rob0-pert1 rob1-pert0 "
+        "rob0-pert0 (default: all)",
     )
     p.add_argument(
         "--rows",

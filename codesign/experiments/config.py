@@ -34,6 +34,9 @@ retested like ``"retest"``'s. ``"stress"`` is the factorial's plan plus, for eve
 run, its d_i* over the last five iterations tested again at other disturbances
 (:attr:`DesignSettings.stress_sigmas`: by default σ_ε = 0 and the top of the env's
 Fig. 6 sweep, :data:`STRESS_SIGMAS`), with the retest's rollouts: Q_e5 against σ_ε.
+``"landscape"`` maps a trained policy's test success and q_rob over a grid of the
+design box (:class:`LandscapeSettings`; no optimiser): what an objective that reads
+q_rob is drawn to, and what that costs in success.
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ __all__ = [
     "VARIANTS",
     "DesignSettings",
     "ExperimentConfig",
+    "LandscapeSettings",
     "SweepSettings",
     "Table1Row",
     "TrainingSettings",
@@ -78,6 +82,7 @@ KINDS: tuple[str, ...] = (
     "retest",
     "factorial",
     "stress",
+    "landscape",
 )
 #: The kinds whose units are optimiser runs (:class:`Table1Row` rows).
 DESIGN_KINDS: tuple[str, ...] = ("table1", "fig7", "retest", "factorial", "stress")
@@ -361,6 +366,50 @@ class SweepSettings:
                 )
 
 
+#: Points per axis of the paper preset's landscape grid: the design box's dimension
+#: sets the count (VPush 1-D: 13 designs; Scoop 2-D: 49; Panda UPush 4-D: 81; Catch
+#: 5-D: 243).
+LANDSCAPE_GRID: dict[str, int] = {
+    "codesign/Catch-v0": 3,
+    "codesign/VPush-v0": 13,
+    "codesign/PandaUPush-v0": 3,
+    "codesign/Scoop-v0": 7,
+}
+#: Most designs one landscape unit may hold (a grid beyond it is refused).
+LANDSCAPE_MAX_DESIGNS = 2000
+
+
+@dataclass(frozen=True)
+class LandscapeSettings:
+    """Budgets of the ``"landscape"`` units (one grid per env, variant and seed).
+
+    The grid has ``grid[env]`` equally spaced values per design coordinate, both
+    bounds included, and holds every combination (``grid ** dim`` designs).
+
+    Attributes:
+        grid: Points per axis, per env id (>= 2).
+        rollouts: Test rollouts per design, per env id (tasks stratified over H,
+            as :meth:`~codesign.policy.PolicyEvaluator.test_success`).
+    """
+
+    grid: dict[str, int] = field(default_factory=lambda: dict(LANDSCAPE_GRID))
+    rollouts: dict[str, int] = field(
+        default_factory=lambda: dict.fromkeys(LANDSCAPE_GRID, 32)
+    )
+
+    def __post_init__(self) -> None:
+        for name in ("grid", "rollouts"):
+            mapping = dict(getattr(self, name))
+            object.__setattr__(self, name, mapping)
+            for env_id, value in mapping.items():
+                _check_positive_int(f"landscape.{name}[{env_id!r}]", value)
+        for env_id, g in self.grid.items():
+            if g < 2:
+                raise ValueError(
+                    f"landscape.grid[{env_id!r}] must be >= 2 (both bounds), got {g}"
+                )
+
+
 @dataclass(frozen=True)
 class DesignSettings:
     """Budgets of the Table I units (one optimiser run per env, row and seed).
@@ -513,12 +562,15 @@ class ExperimentConfig:
             test of their first and last five d_i*) or ``"factorial"`` (claim (a)
             as a 2 x 2 design, w x policy, with retests: :data:`FACTORIAL_ROWS`)
             or ``"stress"`` (the factorial's runs and retests, and Q_e5 of every
-            run at the σ_ε of :attr:`DesignSettings.stress_sigmas`).
+            run at the σ_ε of :attr:`DesignSettings.stress_sigmas`) or
+            ``"landscape"`` (each policy's test success and q_rob over a grid of
+            the design box: :class:`LandscapeSettings`).
         preset: The preset it was built from (recorded, not interpreted).
         envs: Environment ids.
         seeds: Non-negative integer seeds; every unit's randomness derives from its
             seed.
-        variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6``.
+        variants: Training variants (:data:`VARIANTS`) for ``fig5`` / ``fig6`` /
+            ``landscape``.
         rows: Optimiser rows (:data:`DESIGN_ROWS`) for ``table1`` / ``fig7`` /
             ``retest`` / ``factorial`` / ``stress``; empty: Table I's seven (for
             ``fig7``, :data:`FIG7_ROWS`; for ``factorial`` and ``stress``,
@@ -526,6 +578,7 @@ class ExperimentConfig:
         training: The Fig. 5 training budget (shared by every kind).
         sweep: The Fig. 6 budget.
         design: The Table I budget.
+        landscape: The ``landscape`` budget.
     """
 
     kind: str
@@ -537,6 +590,7 @@ class ExperimentConfig:
     training: TrainingSettings = field(default_factory=TrainingSettings)
     sweep: SweepSettings = field(default_factory=SweepSettings)
     design: DesignSettings = field(default_factory=DesignSettings)
+    landscape: LandscapeSettings = field(default_factory=LandscapeSettings)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -587,6 +641,9 @@ class ExperimentConfig:
             _check_per_env("design.retest_rollouts", self.design.retest_rollouts, envs)
         if self.kind == "stress":
             _check_per_env("design.stress_sigmas", self.design.stress_sigmas, envs)
+        if self.kind == "landscape":
+            _check_per_env("landscape.grid", self.landscape.grid, envs)
+            _check_per_env("landscape.rollouts", self.landscape.rollouts, envs)
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (the dry-run plan prints it); per-env budgets
@@ -627,6 +684,10 @@ class ExperimentConfig:
                     k: list(v) for k, v in mine(self.design.stress_sigmas).items()
                 },
             },
+            "landscape": {
+                "grid": mine(self.landscape.grid),
+                "rollouts": mine(self.landscape.rollouts),
+            },
         }
 
 
@@ -653,8 +714,9 @@ def experiment_config(
 
     Args:
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
-            ``"factorial"`` or ``"stress"``.
-        preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets) or ``"paper"`` (all four
+            ``"factorial"``, ``"stress"`` or ``"landscape"``.
+        preset: ``"smoke"`` (VPush, seeds 0-1, tiny budgets; a landscape of 3 points
+            per axis and 2 rollouts a design) or ``"paper"`` (all four
             envs, seeds 0-4, the paper's budgets; see the module docstring).
         envs: Environments (short names or ids) instead of the preset's.
         seeds: Seeds instead of the preset's.
@@ -696,6 +758,9 @@ def experiment_config(
             retest_rollouts=dict.fromkeys(env_ids, 4),
             stress_sigmas={e: STRESS_SIGMAS[e] for e in known},
         )
+        landscape = LandscapeSettings(
+            grid=dict.fromkeys(env_ids, 3), rollouts=dict.fromkeys(env_ids, 2)
+        )
     else:
         training = TrainingSettings(
             ppo_preset="paper",
@@ -704,6 +769,7 @@ def experiment_config(
         )
         sweep = SweepSettings(sigmas=dict(FIG6_SIGMAS), rollouts_per_point=50)
         design = DesignSettings.paper(tuple(known))
+        landscape = LandscapeSettings()
     if sigmas is not None:
         if kind not in ("fig6", "stress"):
             raise ValueError(f"sigmas applies to kinds fig6 and stress, not {kind!r}")
@@ -724,4 +790,5 @@ def experiment_config(
         training=training,
         sweep=sweep,
         design=design,
+        landscape=landscape,
     )

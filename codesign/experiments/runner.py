@@ -34,6 +34,7 @@ from codesign.experiments.config import (
 )
 from codesign.experiments.units import (
     DesignUnit,
+    LandscapeUnit,
     RetestUnit,
     StressUnit,
     SweepUnit,
@@ -240,7 +241,7 @@ def plan_experiment(
 
     Args:
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
-            ``"factorial"``, ``"stress"``, or a ready
+            ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
         preset, envs, seeds, variants, rows, sigmas: See
             :func:`~codesign.experiments.config.experiment_config`.
@@ -255,7 +256,8 @@ def plan_experiment(
         :data:`~codesign.experiments.config.FACTORIAL_PLAN_ROWS`, whose off-paper
         rows optimise with the other policy); stress is the factorial's plan plus one
         :class:`~codesign.experiments.units.StressUnit` per run and σ_ε of
-        ``design.stress_sigmas``.
+        ``design.stress_sigmas``; landscape has, per env, variant and seed, the
+        training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
         if any(a is not None for a in (envs, seeds, variants, rows, sigmas)):
@@ -271,7 +273,7 @@ def plan_experiment(
             rows=rows,
             sigmas=sigmas,
         )
-    if config.kind in ("fig5", "fig6"):
+    if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
     else:
         train = _training_units(config, {DESIGN_ROWS[r].variant for r in config.rows})
@@ -293,6 +295,22 @@ def plan_experiment(
                                 train_frames=train[tkey].ppo.total_frames,
                             )
                         )
+    elif config.kind == "landscape":
+        for env_id in config.envs:
+            for variant in config.variants:
+                for seed in config.seeds:
+                    tkey = train_key(env_id, variant, seed)
+                    units.append(
+                        LandscapeUnit(
+                            env_id=env_id,
+                            variant=variant,
+                            seed=seed,
+                            grid=config.landscape.grid[env_id],
+                            n=config.landscape.rollouts[env_id],
+                            train_key=tkey,
+                            train_frames=train[tkey].ppo.total_frames,
+                        )
+                    )
     elif config.kind in DESIGN_KINDS:
         from codesign.experiments.design import PAPER_SETTINGS
 

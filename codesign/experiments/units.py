@@ -1,8 +1,10 @@
 """Units of work of the paper's evaluation, each a resumable job with a stable key.
 
 A unit is the smallest independent piece of an experiment: one training run
-(:class:`TrainUnit`, Fig. 5), one σ_ε point of one policy (:class:`SweepUnit`, Fig. 6)
-or one optimiser run (:class:`DesignUnit`, Table I and Fig. 7). Its ``key`` is its
+(:class:`TrainUnit`, Fig. 5), one σ_ε point of one policy (:class:`SweepUnit`, Fig. 6),
+one optimiser run (:class:`DesignUnit`, Table I and Fig. 7), its retests
+(:class:`RetestUnit`, :class:`StressUnit`) or one policy's map over the design box
+(:class:`LandscapeUnit`). Its ``key`` is its
 path in the results tree (``docs/results-schema.md``), its ``deps`` are the keys of
 the units whose output it reads, and
 
@@ -33,8 +35,10 @@ from codesign._io import atomic_write_json, git_revision, package_versions
 from codesign.experiments.config import DESIGN_ROWS, short_name
 
 __all__ = [
+    "LANDSCAPE_SEED_OFFSET",
     "RETEST_SEED_OFFSET",
     "DesignUnit",
+    "LandscapeUnit",
     "RetestUnit",
     "State",
     "StressUnit",
@@ -804,3 +808,189 @@ class StressUnit(RetestUnit):
         from codesign.experiments.analysis import q_e5
 
         return {"q_e5": q_e5([r["test_success"] for r in its], self.k)}
+
+
+# -- design landscapes ------------------------------------------------------------
+LANDSCAPE_SEED_OFFSET = 2_000_000
+LANDSCAPE_PROTOCOL = (
+    "PolicyEvaluator.test_results(d, n) for every d of the grid: tasks stratified over "
+    "H, the same seeded disturbance sequences for every design, the env's default σ_ε, "
+    "deterministic actions, q_rob computed"
+)
+
+
+def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
+    """Every combination of ``points`` equally spaced values per coordinate of a
+    design box, both bounds included, the last coordinate varying fastest.
+
+    Raises:
+        ValueError: ``points`` below 2, or more than
+            :data:`~codesign.experiments.config.LANDSCAPE_MAX_DESIGNS` designs.
+    """
+    import itertools
+
+    import numpy as np
+
+    from codesign.experiments.config import LANDSCAPE_MAX_DESIGNS
+
+    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    params = list(design_space.parameters)
+    count = points ** len(params)
+    if count > LANDSCAPE_MAX_DESIGNS:
+        raise ValueError(
+            f"a grid of {points} points on each of {len(params)} coordinates holds "
+            f"{count} designs, more than {LANDSCAPE_MAX_DESIGNS}; use fewer points"
+        )
+    axes = [np.linspace(float(p.low), float(p.high), points) for p in params]
+    return [[float(v) for v in combo] for combo in itertools.product(*axes)]
+
+
+@dataclass(frozen=True)
+class LandscapeUnit(Unit):
+    """One trained policy's test success and q_rob on every design of a grid over
+    the design box: ``landscape/<Env>/<variant>/seed<k>.json``.
+
+    Each design gets ``n`` rollouts with tasks stratified over H
+    (:meth:`~codesign.policy.PolicyEvaluator.test_results`) on the seed stream
+    ``seed + LANDSCAPE_SEED_OFFSET``, so every design meets the same tasks, initial
+    states and disturbance draws (common random numbers): two designs' difference is
+    theirs, not the rollouts'. σ_ε is the env's default (the training σ_ε of the
+    ``pert1`` variants), actions are deterministic, q_rob is computed per rollout.
+    The file is written after every design; a rerun tests only the designs missing.
+
+    Attributes:
+        env_id: The environment.
+        variant: The policy's training variant.
+        seed: The policy's seed (and the rollouts', offset).
+        grid: Points per design coordinate (>= 2; ``grid ** dim`` designs).
+        n: Test rollouts per design.
+        train_key: Key of the :class:`TrainUnit` whose policy is rolled out.
+        train_frames: That unit's frame budget (a policy trained further makes this
+            map stale, which :meth:`state` reports).
+    """
+
+    env_id: str
+    variant: str
+    seed: int
+    grid: int
+    n: int
+    train_key: str
+    train_frames: int
+
+    def __post_init__(self) -> None:
+        g = self.grid
+        if isinstance(g, bool) or not isinstance(g, int) or g < 2:
+            raise ValueError(f"grid must be an integer >= 2, got {self.grid!r}")
+        if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
+            raise ValueError(f"n must be an integer >= 1, got {self.n!r}")
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        env = short_name(self.env_id)
+        return f"landscape/{env}/{self.variant}/seed{self.seed}"
+
+    @property
+    def deps(self) -> tuple[str, ...]:  # type: ignore[override]
+        return (self.train_key,)
+
+    def path(self, root: Path) -> Path:
+        return Path(root) / f"{self.key}.json"
+
+    def describe(self) -> dict[str, Any]:
+        return _plain(
+            {
+                "kind": "landscape",
+                "key": self.key,
+                "env_id": self.env_id,
+                "variant": self.variant,
+                "seed": self.seed,
+                "grid": self.grid,
+                "n": self.n,
+                "evaluator_seed": self.seed + LANDSCAPE_SEED_OFFSET,
+                "policy": f"{self.train_key}/policy.pt",
+                "policy_total_frames": self.train_frames,
+                "protocol": LANDSCAPE_PROTOCOL,
+            }
+        )
+
+    def _stored(self, root: Path) -> dict[str, Any] | None:
+        stored = _read_json(self.path(root))
+        if stored is not None:
+            fields = _diff(stored.get("unit", {}), self.describe())
+            if fields:
+                raise _mismatch(self.path(root), fields)
+        return stored
+
+    def state(self, root: Path) -> State:
+        stored = self._stored(root)
+        if stored is None:
+            return "missing"
+        return "complete" if stored.get("complete") else "partial"
+
+    def run(self, root: Path) -> bool:
+        import time
+
+        import torch
+
+        from codesign.policy import PolicyEvaluator
+
+        t0 = time.perf_counter()
+        stored = self._stored(root)
+        if stored is not None and stored.get("complete"):
+            return False
+        policy = _load_policy(root, self.train_key, self.env_id)
+        evaluator = PolicyEvaluator(
+            policy,
+            self.env_id,
+            n_rollouts=1,
+            seed=self.seed + LANDSCAPE_SEED_OFFSET,
+            deterministic=True,
+            robustness=True,
+        )
+        space = evaluator.design_space
+        designs = landscape_grid(space, self.grid)
+        done: dict[tuple[float, ...], dict[str, Any]] = {
+            tuple(d["design"]): d for d in (stored or {}).get("designs", [])
+        }
+        parameters = [
+            {"name": p.name, "low": float(p.low), "high": float(p.high)}
+            for p in space.parameters
+        ]
+
+        def record(complete: bool) -> dict[str, Any]:
+            return self._record(
+                complete,
+                sigma=evaluator.sigma,
+                parameters=parameters,
+                designs=[done[tuple(d)] for d in designs if tuple(d) in done],
+                wall_time_s=round(
+                    float((stored or {}).get("wall_time_s", 0.0))
+                    + time.perf_counter()
+                    - t0,
+                    3,
+                ),
+            )
+
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # small MLP calls; units run side by side
+        try:
+            for d in designs:
+                if tuple(d) in done:
+                    continue
+                runs = evaluator.test_results(d, n=self.n)
+                suc = [bool(r.success) for r in runs]
+                rob = [float(r.robustness) for r in runs]
+                done[tuple(d)] = dict(
+                    design=d,
+                    successes=suc,
+                    robustness=rob,
+                    q_suc=sum(suc) / len(suc),
+                    q_rob=sum(rob) / len(rob),
+                )
+                write_json(self.path(root), record(False))
+        finally:
+            torch.set_num_threads(threads)
+            evaluator.close()
+        write_json(self.path(root), record(True))
+        return True

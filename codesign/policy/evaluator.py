@@ -31,7 +31,7 @@ does this for ``w = 1``.
 
 Every rollout is counted: :attr:`PolicyEvaluator.rollouts` for ``evaluate`` (the
 currency in which optimisers are compared) and :attr:`PolicyEvaluator.test_rollouts`
-for :meth:`PolicyEvaluator.test_success`.
+for :meth:`PolicyEvaluator.test_success` and :meth:`PolicyEvaluator.test_results`.
 """
 
 from __future__ import annotations
@@ -228,16 +228,28 @@ class PolicyEvaluator:
         equally spaced values), rollouts use a separate seed stream from
         :meth:`evaluate`, and they are counted in :attr:`test_rollouts` only.
         """
-        if n < 1:
-            raise ValueError(f"n must be >= 1, got {n}")
+        suc = np.array([r.success for r in self.test_results(design, n)], dtype=float)
+        return float(suc.mean()), _se(suc)
+
+    def test_results(self, design: DesignLike, n: int = 25) -> list[Rollout]:
+        """The ``n`` rollouts behind :meth:`test_success`, one :class:`Rollout` each
+        (success, q_rob, return, length), in task order.
+
+        Counted in :attr:`test_rollouts`. q_rob is NaN when the evaluator was built
+        with ``robustness=False``.
+
+        Raises:
+            ValueError: ``n`` below 1, or a design outside the env's space.
+        """
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"n must be an integer >= 1, got {n!r}")
         d = self.design_space.validate(design)
         grid = self.task_space.grid(None if self.task_space.is_finite else max(2, n))
         tasks = [grid[j % len(grid)] for j in range(n)]
         jobs = [(d, h, self._seed(TEST_STREAM, h, j)) for j, h in enumerate(tasks)]
         results = self.run(jobs)
         self.test_rollouts += len(jobs)
-        suc = np.array([r.success for r in results], dtype=float)
-        return float(suc.mean()), _se(suc)
+        return results
 
     def run(self, jobs: Sequence[tuple[np.ndarray, int | float, int]]) -> list[Rollout]:
         """Roll out ``(design, task, seed)`` jobs in lockstep batches (not counted)."""
