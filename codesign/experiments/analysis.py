@@ -73,6 +73,7 @@ __all__ = [
     "EXACT_PERMUTATION_MAX",
     "FACTORIAL_CONTRASTS",
     "FIRST_LAST_K",
+    "LANDSCAPE_STATISTICS",
     "N_ROLL_TOLERANCE",
     "PERMUTATION_RESAMPLES",
     "PERMUTATION_SEED",
@@ -93,6 +94,9 @@ __all__ = [
     "fig6_points",
     "fig7_snapshots",
     "final_designs",
+    "landscape",
+    "landscape_effects",
+    "landscape_seeds",
     "load_table1_runs",
     "n_roll",
     "n_roll_summary",
@@ -720,6 +724,211 @@ def final_designs(
                 )
     cols = ["env", "row", "method", "w_lt1", "policy", "seed", "complete", "iteration"]
     cols += [*names, "test_success", "at_bound", "bounds_hit"]
+    return pd.DataFrame(out, columns=cols)
+
+
+def landscape(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    variants: Iterable[str] | None = None,
+) -> pd.DataFrame:
+    """Per-design test success and q_rob of the ``landscape`` units.
+
+    One record per (env, variant, seed, design) of
+    :class:`~codesign.experiments.units.LandscapeUnit` files
+    (``landscape/<Env>/<variant>/seed<k>.json``); a partial unit contributes the
+    designs it has, marked ``complete=False``.
+
+    Args:
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one in the trees).
+        variants: Training variants (default: every one in the trees).
+
+    Returns:
+        Columns ``env``, ``variant``, ``seed``, ``complete``, ``n`` (rollouts of the
+        design), the design's coordinates (the design space's parameter names; the
+        union over envs, NaN where an env lacks one), ``q_suc``, ``q_rob`` (means
+        over the rollouts), ``n_bounds`` (how many coordinates sit on a bound of the
+        box: 0 inside, 1 on an edge of a 2-D box, 2 at a corner) and ``on_boundary``
+        (``n_bounds > 0``). Sorted by env, variant, seed, then grid order.
+
+    Raises:
+        ValueError: A seed of an env and variant is in two of the trees.
+    """
+    keep = None if variants is None else set(variants)
+    out: list[dict[str, Any]] = []
+    names: list[str] = []
+    for env, variant, files in _seed_files(root, "landscape", envs):
+        if keep is not None and variant not in keep:
+            continue
+        for seed, path in files:
+            data = _read_json(path)
+            if data is None:
+                continue
+            params = data.get("parameters", [])
+            pnames = [str(p["name"]) for p in params]
+            names += [n for n in pnames if n not in names]
+            for rec in data.get("designs", []):
+                d = [float(v) for v in rec["design"]]
+                hits = 0
+                for v, p in zip(d, params, strict=True):
+                    lo, hi = float(p["low"]), float(p["high"])
+                    tol = 1e-9 * max(1.0, hi - lo)
+                    hits += bool(v <= lo + tol or v >= hi - tol)
+                suc = [float(x) for x in rec["successes"]]
+                rob = [float(x) for x in rec["robustness"]]
+                out.append(
+                    dict(
+                        env=env,
+                        variant=variant,
+                        seed=seed,
+                        complete=bool(data.get("complete")),
+                        n=len(suc),
+                        **dict(zip(pnames, d, strict=True)),
+                        q_suc=float(np.mean(suc)) if suc else math.nan,
+                        q_rob=float(np.mean(rob)) if rob else math.nan,
+                        n_bounds=hits,
+                        on_boundary=hits > 0,
+                    )
+                )
+    cols = ["env", "variant", "seed", "complete", "n", *names]
+    frame = pd.DataFrame(
+        out, columns=[*cols, "q_suc", "q_rob", "n_bounds", "on_boundary"]
+    )
+    if frame.empty:
+        return frame
+    frame["_env"] = frame["env"].map(_env_key)
+    frame = frame.sort_values(["_env", "variant", "seed"], kind="stable")
+    return frame.drop(columns="_env").reset_index(drop=True)
+
+
+#: The per-seed statistics of :func:`landscape_seeds` that :func:`landscape_effects`
+#: tests: boundary minus interior, for success and q_rob (``d_suc``, ``d_rob``), the
+#: rank correlation of q_rob and success (``rho``), and the boundary split into
+#: corners and edges.
+_LANDSCAPE_META = (
+    "env",
+    "variant",
+    "seed",
+    "complete",
+    "n",
+    "q_suc",
+    "q_rob",
+    "n_bounds",
+    "on_boundary",
+)
+LANDSCAPE_STATISTICS: tuple[str, ...] = (
+    "d_suc",
+    "d_rob",
+    "rho",
+    "d_suc_corner",
+    "d_suc_edge",
+    "d_rob_corner",
+    "d_rob_edge",
+)
+
+
+def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:
+    """Per seed, what a landscape says about the box's boundary and about q_rob.
+
+    For each (env, variant, seed) of a :func:`landscape` frame, over its designs'
+    means q_suc(d) and q_rob(d):
+
+    * ``d_suc`` / ``d_rob``: mean over the designs on the boundary (``on_boundary``)
+      minus mean over the designs inside;
+    * ``d_suc_corner`` / ``d_rob_corner``: the same with only the corners (every
+      coordinate on a bound) against the inside, and ``d_suc_edge`` / ``d_rob_edge``
+      with the other boundary designs (NaN for a 1-D box, which has no edges);
+    * ``rho``: Spearman's rank correlation of q_rob(d) and q_suc(d) over all designs
+      (average ranks for ties; NaN when either is constant over the grid).
+
+    Args:
+        frame: A :func:`landscape` frame.
+        complete_only: Leave out partial units (default).
+
+    Returns:
+        Columns ``env``, ``variant``, ``seed``, ``n_designs``, ``n_boundary``,
+        ``q_suc``, ``q_rob`` (means over every design), then
+        :data:`LANDSCAPE_STATISTICS`.
+    """
+    cols = ["env", "variant", "seed", "n_designs", "n_boundary", "q_suc", "q_rob"]
+    here = frame[frame["complete"]] if complete_only and not frame.empty else frame
+    coords = [c for c in frame.columns if c not in _LANDSCAPE_META]
+    out = []
+    for (env, variant, seed), g in here.groupby(["env", "variant", "seed"], sort=False):
+        dims = int(g[coords].notna().any().sum())  # this env's coordinates
+        inside = g[~g["on_boundary"]]
+        corner = g[g["n_bounds"] == dims]
+        edge = g[g["on_boundary"] & (g["n_bounds"] < dims)]
+        rec: dict[str, Any] = dict(
+            env=env,
+            variant=variant,
+            seed=int(seed),
+            n_designs=len(g),
+            n_boundary=int(g["on_boundary"].sum()),
+            q_suc=float(g["q_suc"].mean()),
+            q_rob=float(g["q_rob"].mean()),
+        )
+        for q, tag in (("q_suc", "suc"), ("q_rob", "rob")):
+            base = float(inside[q].mean()) if len(inside) else math.nan
+            for part, sub in (
+                ("", g[g["on_boundary"]]),
+                ("_corner", corner),
+                ("_edge", edge),
+            ):
+                rec[f"d_{tag}{part}"] = (
+                    float(sub[q].mean()) - base if len(sub) else math.nan
+                )
+        x, y = g["q_rob"].to_numpy(float), g["q_suc"].to_numpy(float)
+        if len(g) > 2 and np.ptp(x) > 0 and np.ptp(y) > 0:
+            rec["rho"] = float(stats.spearmanr(x, y).statistic)
+        else:
+            rec["rho"] = math.nan
+        out.append(rec)
+    return pd.DataFrame(out, columns=[*cols, *LANDSCAPE_STATISTICS])
+
+
+def landscape_effects(
+    frame: pd.DataFrame,
+    *,
+    seeds: Iterable[int] | None = None,
+    complete_only: bool = True,
+) -> pd.DataFrame:
+    """The landscape's statistics over seeds, each with a two-sided one-sample t-test
+    against 0 (the seed, one trained policy, is the unit of replication).
+
+    Args:
+        frame: A :func:`landscape` frame.
+        seeds: Only these seeds (default: all).
+        complete_only: Leave out partial units (default).
+
+    Returns:
+        Per (env, variant, statistic of :data:`LANDSCAPE_STATISTICS`): ``n`` (seeds
+        with a finite value; a seed whose success is constant over the grid has no
+        ``rho``), ``mean`` (``diff``'s mean), ``std``, ``t``, ``p``.
+    """
+    per_seed = landscape_seeds(frame, complete_only=complete_only)
+    if seeds is not None:
+        per_seed = per_seed[per_seed["seed"].isin(_seed_set(seeds))]
+    out = []
+    for (env, variant), g in per_seed.groupby(["env", "variant"], sort=False):
+        for name in LANDSCAPE_STATISTICS:
+            v = g[name].to_numpy(float)
+            r = _paired(v[np.isfinite(v)])
+            out.append(
+                dict(
+                    env=env,
+                    variant=variant,
+                    statistic=name,
+                    n=int(r["n"]),
+                    mean=r["diff"],
+                    std=r["diff_std"],
+                    t=r["t"],
+                    p=r["p"],
+                )
+            )
+    cols = ["env", "variant", "statistic", "n", "mean", "std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
 
 

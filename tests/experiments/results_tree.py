@@ -168,3 +168,46 @@ def make_tree(root: Path) -> Path:
             root / "table1" / "VPush" / row / "seed0.json", "bo", 0, hist, True
         )
     return root
+
+
+#: The Scoop design box as a landscape file records it.
+SCOOP_PARAMETERS = [
+    {"name": "l6", "low": 0.03, "high": 0.06},
+    {"name": "kappa", "low": 0.0, "high": 30.0},
+]
+
+
+def write_landscape(
+    root: Path,
+    seed: int,
+    designs: Sequence[tuple[Sequence[float], Sequence[bool], Sequence[float]]],
+    *,
+    env: str = "Scoop",
+    variant: str = "rob1-pert1",
+    parameters: Sequence[dict[str, Any]] = SCOOP_PARAMETERS,
+    complete: bool = True,
+) -> Path:
+    """A ``landscape/<env>/<variant>/seed<k>.json`` as
+    :class:`~codesign.experiments.units.LandscapeUnit` writes it: per design its
+    coordinates and per-rollout successes and q_rob."""
+    path = root / "landscape" / env / variant / f"seed{seed}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    recs = [
+        dict(
+            design=[float(v) for v in d],
+            successes=[bool(x) for x in suc],
+            robustness=[float(x) for x in rob],
+            q_suc=sum(suc) / len(suc),
+            q_rob=sum(rob) / len(rob),
+        )
+        for d, suc, rob in designs
+    ]
+    data = dict(
+        unit={"kind": "landscape", "seed": seed, "variant": variant},
+        complete=complete,
+        sigma=0.1,
+        parameters=list(parameters),
+        designs=recs,
+    )
+    path.write_text(json.dumps(data))
+    return path

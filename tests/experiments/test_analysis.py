@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from results_tree import BUDGET, HIST, make_tree, write_result
+from results_tree import BUDGET, HIST, make_tree, write_landscape, write_result
 from scipy import stats
 
 from codesign.experiments import analysis, paper
@@ -761,3 +761,65 @@ def test_final_designs_needs_the_recorded_design_space(tree: Path) -> None:
     # The hand-made tree's results record no design space: a clear error, not a guess.
     with pytest.raises(ValueError, match="design space its result records 0"):
         analysis.final_designs(tree)
+
+
+def _scoop_grid3(
+    centre: tuple[list[bool], float],
+    corner: tuple[list[bool], float],
+    edge: tuple[list[bool], float],
+) -> list[tuple[list[float], list[bool], list[float]]]:
+    """A 3 x 3 grid over Scoop's box: (successes, q_rob) per kind of design."""
+    out = []
+    for l6 in (0.03, 0.045, 0.06):
+        for kappa in (0.0, 15.0, 30.0):
+            on = (l6 != 0.045) + (kappa != 15.0)
+            suc, rob = (centre, edge, corner)[on]
+            out.append(([l6, kappa], suc, [rob] * len(suc)))
+    return out
+
+
+def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
+    # Seed 0: inside 1.0, corners 0.5, edges 0.75; q_rob 0.2 / 0.8 / 0.5.
+    ones, half, three = [True] * 4, [True, True, False, False], [True] * 3 + [False]
+    write_landscape(tmp_path, 0, _scoop_grid3((ones, 0.2), (half, 0.8), (three, 0.5)))
+    # Seed 1: success 1 everywhere (no rank correlation), same q_rob.
+    write_landscape(tmp_path, 1, _scoop_grid3((ones, 0.2), (ones, 0.8), (ones, 0.5)))
+    # Seed 2: interrupted after two designs; left out of the statistics.
+    grid = _scoop_grid3((ones, 0.2), (half, 0.8), (three, 0.5))
+    write_landscape(tmp_path, 2, grid[:2], complete=False)
+    frame = analysis.landscape(tmp_path)
+    assert len(frame) == 9 + 9 + 2
+    s0 = frame[frame["seed"] == 0]
+    assert s0["l6"].tolist() == pytest.approx([0.03] * 3 + [0.045] * 3 + [0.06] * 3)
+    assert s0["n_bounds"].tolist() == [2, 1, 2, 1, 0, 1, 2, 1, 2]
+    assert s0["on_boundary"].sum() == 8 and set(s0["n"]) == {4}
+    assert s0["q_suc"].tolist() == pytest.approx(
+        [0.5, 0.75, 0.5, 0.75, 1.0, 0.75, 0.5, 0.75, 0.5]
+    )
+    assert frame[frame["seed"] == 2]["complete"].tolist() == [False, False]
+    per = analysis.landscape_seeds(frame).set_index("seed")
+    assert list(per.index) == [0, 1]
+    assert per.loc[0, "n_designs"] == 9 and per.loc[0, "n_boundary"] == 8
+    assert per.loc[0, "d_suc"] == pytest.approx(0.625 - 1.0)
+    assert per.loc[0, "d_suc_corner"] == pytest.approx(-0.5)
+    assert per.loc[0, "d_suc_edge"] == pytest.approx(-0.25)
+    assert per.loc[0, "d_rob"] == pytest.approx(0.65 - 0.2)
+    assert per.loc[0, "d_rob_corner"] == pytest.approx(0.6)
+    assert per.loc[0, "d_rob_edge"] == pytest.approx(0.3)
+    assert per.loc[0, "rho"] == pytest.approx(-1.0)  # q_rob and success: reversed
+    assert per.loc[1, "d_suc"] == 0.0 and math.isnan(per.loc[1, "rho"])
+    assert len(analysis.landscape_seeds(frame, complete_only=False)) == 3
+    eff = analysis.landscape_effects(frame).set_index("statistic")
+    assert list(eff.index) == list(analysis.LANDSCAPE_STATISTICS)
+    # d_suc over seeds 0 and 1: -0.375 and 0: mean -0.1875, t = -1 with 1 df, p = 0.5.
+    assert eff.loc["d_suc", "n"] == 2
+    assert eff.loc["d_suc", "mean"] == pytest.approx(-0.1875)
+    assert eff.loc["d_suc", "t"] == pytest.approx(-1.0)
+    assert eff.loc["d_suc", "p"] == pytest.approx(0.5)
+    # d_rob is 0.45 on both seeds: no spread, no test.
+    assert eff.loc["d_rob", "mean"] == pytest.approx(0.45)
+    assert math.isnan(eff.loc["d_rob", "p"])
+    assert eff.loc["rho", "n"] == 1 and math.isnan(eff.loc["rho", "p"])
+    only0 = analysis.landscape_effects(frame, seeds=[0]).set_index("statistic")
+    assert only0.loc["d_suc", "n"] == 1
+    assert analysis.landscape(tmp_path, variants=["rob0-pert1"]).empty
