@@ -5,6 +5,8 @@
 * :func:`table1_markdown` / :func:`plot_table1`: Table I with the paper's value and
   the bootstrap CI beside each cell.
 * :func:`plot_fig7`: d_i* over iterations drawn as the tool, with its test success.
+* :func:`plot_final_designs` / :func:`plot_landscape`: where the runs' d_i* end in the
+  design box, and a policy's success and q_rob over the whole box.
 * :func:`tool_polygons` / :func:`draw_design`: a design drawn from the environments'
   own geometry functions (the basket of Catch, the V of VPush, the U of Panda UPush,
   the curved fingertips of Scoop), like the paper's insets.
@@ -23,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.experiments import analysis
@@ -45,6 +48,7 @@ __all__ = [
     "plot_fig6",
     "plot_fig7",
     "plot_final_designs",
+    "plot_landscape",
     "plot_stress",
     "plot_table1",
     "table1_display",
@@ -521,6 +525,136 @@ def plot_final_designs(
     if mappable is not None:
         fig.colorbar(mappable, ax=axes.ravel().tolist(), label="test success")
     fig.suptitle(f"{ENV_LABELS.get(env, env)}: final d_i* per seed", fontsize=9)
+    return _save(fig, path)
+
+
+def plot_landscape(
+    source: pd.DataFrame,
+    path: str | Path,
+    *,
+    x: str | None = None,
+    y: str | None = None,
+    w: float | None = None,
+    designs: pd.DataFrame | None = None,
+) -> Path:
+    """A policy's test success and q_rob over the design box, mean over seeds
+    (PNG + PDF).
+
+    One panel per quantity: q_suc, q_rob and, with ``w``, the objective
+    S_w = w · q_suc + (1 − w) · q_rob; each with its own colour scale, every grid
+    design's value written in its cell (up to 9 x 9) and the panel's best design
+    outlined in red; ``designs`` are drawn as magenta rings. A 1-D box is drawn as
+    curves (mean ± std over seeds, the best point starred). A box of more than two
+    coordinates is drawn over ``x`` and ``y``, averaged over the others.
+
+    Args:
+        source: A :func:`~codesign.experiments.analysis.landscape` frame of one env
+            and one variant (complete units only are drawn).
+        path: The PNG to write (a PDF is written beside it).
+        x, y: Design coordinates on the axes (default: the first two).
+        w: Add the S_w panel with this weight of success (in [0, 1]).
+        designs: Points to mark on the 2-D panels (e.g. the runs' final d_i*): a
+            frame with the ``x`` and ``y`` columns, drawn as magenta rings (a
+            design marked many times is one ring).
+
+    Raises:
+        ValueError: The frame holds several envs or variants, ``x`` / ``y`` is not a
+            coordinate, or ``w`` is outside [0, 1].
+    """
+    if w is not None and not 0.0 <= float(w) <= 1.0:
+        raise ValueError(f"w must lie in [0, 1], got {w!r}")
+    here = source[source["complete"]] if not source.empty else source
+    if here.empty:
+        fig, axes = _subplots(1, 1, (6, 2.5))
+        _no_data(axes[0][0], "no complete landscape")
+        return _save(fig, path)
+    for col in ("env", "variant"):
+        found = sorted(set(here[col]))
+        if len(found) != 1:
+            raise ValueError(f"plot_landscape draws one {col} at a time, got {found}")
+    env, variant = here["env"].iloc[0], here["variant"].iloc[0]
+    meta = {"env", "variant", "seed", "complete", "n", "q_suc", "q_rob"}
+    meta |= {"n_bounds", "on_boundary"}
+    coords = [c for c in here.columns if c not in meta and here[c].notna().any()]
+    x = x if x is not None else coords[0]
+    y = y if y is not None else (coords[1] if len(coords) > 1 else None)
+    for c in (x, y):
+        if c is not None and c not in coords:
+            raise ValueError(f"{c!r} is not a design coordinate of {env}: {coords}")
+    here = here.assign(
+        s_w=(w * here["q_suc"] + (1 - w) * here["q_rob"]) if w is not None else np.nan
+    )
+    panels = [("q_suc", "test success"), ("q_rob", "q_rob")]
+    if w is not None:
+        panels.append(("s_w", f"S_w, w = {w:g}"))
+    n_seeds = here["seed"].nunique()
+    axes_of = [x] if y is None else [x, y]
+    per_seed = here.groupby([*axes_of, "seed"])[["q_suc", "q_rob", "s_w"]].mean()
+    mean = per_seed.groupby(level=axes_of).mean()
+    std = per_seed.groupby(level=axes_of).std()
+    fig, axes = _subplots(1, len(panels), (4.0 * len(panels), 3.4))
+    fig.set_layout_engine("constrained")
+    for ax, (q, label) in zip(axes[0], panels, strict=True):
+        if y is None:
+            xs = mean.index.to_numpy(float)
+            m, sd = mean[q].to_numpy(float), std[q].to_numpy(float)
+            ax.plot(xs, m, marker="o", color="tab:red")
+            if n_seeds > 1:
+                ax.fill_between(xs, m - sd, m + sd, color="tab:red", alpha=0.2)
+            best = int(np.nanargmax(m))
+            ax.plot(xs[best], m[best], marker="*", ms=14, color="black")
+            ax.set_xlabel(x)
+            ax.set_ylabel(label)
+            continue
+        grid = mean[q].unstack(level=y)
+        xs, ys = grid.index.to_numpy(float), grid.columns.to_numpy(float)
+        z = grid.to_numpy(float).T  # rows: y, columns: x
+        mesh = ax.pcolormesh(xs, ys, z, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label=label)
+        if len(xs) <= 9 and len(ys) <= 9:
+            lo, hi = np.nanmin(z), np.nanmax(z)
+            for i, yv in enumerate(ys):
+                for j, xv in enumerate(xs):
+                    light = z[i, j] < lo + 0.5 * (hi - lo)
+                    ax.text(
+                        xv,
+                        yv,
+                        f"{z[i, j]:.2f}",
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="white" if light else "black",
+                    )
+        bi, bj = np.unravel_index(int(np.nanargmax(z)), z.shape)
+        dx = (xs[-1] - xs[0]) / max(1, len(xs) - 1)
+        dy = (ys[-1] - ys[0]) / max(1, len(ys) - 1)
+        ax.add_patch(
+            Rectangle(
+                (xs[bj] - dx / 2, ys[bi] - dy / 2),
+                dx,
+                dy,
+                fill=False,
+                edgecolor="red",
+                linewidth=1.8,
+            )
+        )
+        if designs is not None and not designs.empty:
+            ax.scatter(
+                designs[x],
+                designs[y],
+                s=90,
+                facecolor="none",
+                edgecolor="magenta",
+                linewidth=1.0,
+            )
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(label, fontsize=9)
+    fig.suptitle(
+        f"{ENV_LABELS.get(env, env)}, {variant}: mean over {n_seeds} seeds"
+        + ("" if len(coords) <= len(axes_of) else " and the other coordinates"),
+        fontsize=9,
+    )
     return _save(fig, path)
 
 

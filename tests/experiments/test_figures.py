@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from PIL import Image
-from results_tree import make_tree, write_result
+from results_tree import make_tree, write_landscape, write_result
 
 from codesign.envs import env_class
 from codesign.envs.rendering import COLORS
@@ -189,3 +189,40 @@ def test_plot_final_designs(tmp_path: Path) -> None:
         figures.plot_final_designs(pd.concat([scoop, vpush]), tmp_path / "x.png")
     with pytest.raises(ValueError, match="not a design coordinate"):
         figures.plot_final_designs(scoop, tmp_path / "x.png", y="alpha")
+
+
+def test_plot_landscape(tmp_path: Path) -> None:
+    tree = tmp_path / "tree"
+    for seed in (0, 1):
+        designs = [
+            (
+                [l6, kappa],
+                [True, bool(seed) or kappa < 30.0],
+                [l6 * 10 + kappa / 100] * 2,
+            )
+            for l6 in (0.03, 0.045, 0.06)
+            for kappa in (0.0, 15.0, 30.0)
+        ]
+        write_landscape(tree, seed, designs)
+    frame = analysis.landscape(tree)
+    finals = pd.DataFrame({"l6": [0.06, 0.03], "kappa": [30.0, 0.0]})
+    out = figures.plot_landscape(frame, tmp_path / "scoop.png", w=0.5, designs=finals)
+    _png_ok(out)
+    # 1-D: curves over the coordinate
+    vpush = tmp_path / "vpush"
+    params = [{"name": "alpha3", "low": 0.26, "high": 2.88}]
+    for seed in (0, 1):
+        designs = [([a], [True, a > 1.0], [a / 3] * 2) for a in (0.26, 1.57, 2.88)]
+        write_landscape(vpush, seed, designs, env="VPush", parameters=params)
+    _png_ok(figures.plot_landscape(analysis.landscape(vpush), tmp_path / "v.png"))
+    # more coordinates than axes: averaged over the others
+    four = frame.assign(l5=0.0, l4=0.1)
+    _png_ok(figures.plot_landscape(four, tmp_path / "four.png", x="l6", y="l4"))
+    _png_ok(figures.plot_landscape(frame.iloc[:0], tmp_path / "empty.png"))
+    with pytest.raises(ValueError, match="one env at a time"):
+        both = pd.concat([frame, analysis.landscape(vpush)])
+        figures.plot_landscape(both, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="not a design coordinate"):
+        figures.plot_landscape(frame, tmp_path / "x.png", x="alpha3")
+    with pytest.raises(ValueError, match=r"w must lie in \[0, 1\]"):
+        figures.plot_landscape(frame, tmp_path / "x.png", w=1.5)
