@@ -47,6 +47,7 @@ __all__ = [
     "Unit",
     "UnitConfigError",
     "git_revision",
+    "landscape_grid",
     "pair_rollouts",
     "train_key",
     "write_json",

@@ -2,9 +2,9 @@
 
 One smoke results tree (VPush, seed 0, the smoke budgets) is built once per module by
 the CLI in subprocesses: ``table1`` (which trains the two policies it needs first),
-``fig7`` (all reused), ``fig5`` (the two other variants), ``fig6``, ``retest``, and
-GA's ``factorial`` and ``stress``. The other tests rerun, delete, kill and compare
-against it.
+``fig7`` (all reused), ``fig5`` (the two other variants), ``fig6``, ``retest``,
+GA's ``factorial`` and ``stress``, and a ``landscape`` of one policy. The other tests
+rerun, delete, kill and compare against it.
 """
 
 from __future__ import annotations
@@ -25,8 +25,16 @@ import torch
 
 from codesign.bo import OptimizationResult
 from codesign.cli import main
+from codesign.envs import env_class
 from codesign.experiments import analysis, run_experiment
-from codesign.experiments.units import RETEST_SEED_OFFSET, RetestUnit, StressUnit
+from codesign.experiments.units import (
+    LANDSCAPE_SEED_OFFSET,
+    RETEST_SEED_OFFSET,
+    LandscapeUnit,
+    RetestUnit,
+    StressUnit,
+    landscape_grid,
+)
 from codesign.policy import PolicyEvaluator
 from codesign.policy.model_card import random_pair_success
 from codesign.policy.trainer import LOG_FIELDS
@@ -104,6 +112,9 @@ def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     reports["stress"] = cli(
         "stress", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
     )
+    reports["landscape"] = cli(
+        "landscape", *SMOKE, "--variants", "rob1-pert1", "--root", str(root)
+    )
     return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
 
 
@@ -176,8 +187,13 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
 def test_rerun_does_no_work(tree: dict) -> None:
     root = tree["root"]
     before = snapshot(root)
-    for kind in ("fig5", "fig6", "table1", "fig7", "retest", "factorial", "stress"):
-        rows = {"rows": GA_FACTORIAL} if kind in ("factorial", "stress") else {}
+    kinds = ("fig5", "fig6", "table1", "fig7", "retest", "factorial", "stress")
+    for kind in (*kinds, "landscape"):
+        rows: dict[str, Any] = (
+            {"rows": GA_FACTORIAL} if kind in ("factorial", "stress") else {}
+        )
+        if kind == "landscape":
+            rows = {"variants": ["rob1-pert1"]}
         report = run_experiment(kind, "smoke", **SEL, **rows, root=root, progress=False)
         assert report.ran == [] and report.ok
         assert len(report.skipped) == len(report.units) > 0
@@ -296,6 +312,73 @@ def test_stress_tests_the_last_five_designs_at_each_sigma(
     ga = pts[pts["row"] == "ga_w1_b1"]
     assert list(ga["sigma"]) == [0.0, 0.5, 0.9]
     assert list(ga["source"]) == ["stress", "retest", "stress"]
+
+
+def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> None:
+    root, report = tree["root"], tree["reports"]["landscape"]
+    assert report["ran"] == ["landscape/VPush/rob1-pert1/seed0"]
+    assert report["skipped"] == ["fig5/VPush/rob1-pert1/seed0"]  # its policy
+    path = root / "landscape/VPush/rob1-pert1/seed0.json"
+    data = json.loads(path.read_text())
+    space = env_class("codesign/VPush-v0").design_space
+    (p,) = space.parameters
+    assert data["complete"] is True and data["unit"]["grid"] == 3
+    assert data["parameters"] == [
+        {"name": p.name, "low": float(p.low), "high": float(p.high)}
+    ]
+    mid = (float(p.low) + float(p.high)) / 2
+    got = [d["design"] for d in data["designs"]]
+    assert [len(d) for d in got] == [1, 1, 1]
+    assert [d[0] for d in got] == pytest.approx([float(p.low), mid, float(p.high)])
+    assert landscape_grid(space, 3) == [d["design"] for d in data["designs"]]
+    # Each design's rollouts are the evaluator's test rollouts on the landscape's
+    # seed stream: the same seeds for every design, q_rob computed.
+    policy = UniversalPolicy.load(root / "fig5/VPush/rob1-pert1/seed0/policy.pt")
+    ev = PolicyEvaluator(policy, seed=LANDSCAPE_SEED_OFFSET)
+    for d in data["designs"]:
+        runs = ev.test_results(d["design"], n=2)
+        assert d["successes"] == [r.success for r in runs]
+        assert d["robustness"] == [r.robustness for r in runs]
+        assert d["q_suc"] == sum(d["successes"]) / 2
+    ev.close()
+    frame = analysis.landscape(root)
+    assert len(frame) == 3 and frame["on_boundary"].tolist() == [True, False, True]
+    # Interrupted after one design (marked): a rerun keeps it and tests the rest.
+    copy = tmp_path / "copy"
+    key = "fig5/VPush/rob1-pert1/seed0/policy.pt"
+    (copy / key).parent.mkdir(parents=True)
+    (copy / key).write_bytes((root / key).read_bytes())
+    unit = LandscapeUnit(
+        env_id="codesign/VPush-v0",
+        variant="rob1-pert1",
+        seed=0,
+        grid=3,
+        n=2,
+        train_key="fig5/VPush/rob1-pert1/seed0",
+        train_frames=data["unit"]["policy_total_frames"],
+    )
+    assert unit.describe() == data["unit"]
+    kept = dict(data["designs"][0], q_suc=0.125)
+    partial = copy / "landscape/VPush/rob1-pert1/seed0.json"
+    partial.parent.mkdir(parents=True)
+    partial.write_text(json.dumps({**data, "complete": False, "designs": [kept]}))
+    assert unit.state(copy) == "partial"
+    assert unit.run(copy) is True and unit.state(copy) == "complete"
+    resumed = json.loads(partial.read_text())
+    assert resumed["designs"] == [kept, *data["designs"][1:]]
+    assert unit.run(copy) is False  # complete: nothing to do
+    # Another config's file is refused, not overwritten.
+    other = LandscapeUnit(**{**unit.__dict__, "n": 3})
+    with pytest.raises(ValueError, match="n"):
+        other.state(copy)
+    for bad in ({"grid": 1}, {"n": 0}, {"grid": True}):
+        with pytest.raises(ValueError):
+            LandscapeUnit(**{**unit.__dict__, **bad})
+    with pytest.raises(ValueError, match="points must be"):
+        landscape_grid(space, 1)
+    catch = env_class("codesign/Catch-v0").design_space  # 5 coordinates: 5**5 designs
+    with pytest.raises(ValueError, match="3125 designs"):
+        landscape_grid(catch, 5)
 
 
 def test_retest_tests_the_first_and_last_five_designs(tree: dict) -> None:

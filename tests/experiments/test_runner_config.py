@@ -12,6 +12,8 @@ from codesign.experiments import (
     STRESS_SIGMAS,
     DesignSettings,
     DesignUnit,
+    LandscapeSettings,
+    LandscapeUnit,
     RetestUnit,
     StressUnit,
     SweepSettings,
@@ -276,3 +278,40 @@ def test_every_public_name_resolves() -> None:
         assert getattr(cx, name) is not None, name
     assert cx.plot_stress is figures.plot_stress
     assert cx.plot_factorial is figures.plot_factorial
+
+
+def test_landscape_plan_and_settings() -> None:
+    plan = plan_experiment(
+        "landscape", "paper", envs=["Scoop"], seeds=[0, 1], variants=["rob1-pert1"]
+    )
+    train = [u for u in plan.units if isinstance(u, TrainUnit)]
+    maps = [u for u in plan.units if isinstance(u, LandscapeUnit)]
+    assert len(plan.units) == len(train) + len(maps) == 4
+    assert [u.key for u in maps] == [
+        "landscape/Scoop/rob1-pert1/seed0",
+        "landscape/Scoop/rob1-pert1/seed1",
+    ]
+    for u, t in zip(maps, train, strict=True):
+        assert u.deps == (t.key,) and u.train_frames == t.ppo.total_frames
+        assert (u.grid, u.n) == (7, 32)
+        d = u.describe()
+        assert d["kind"] == "landscape" and d["evaluator_seed"] == u.seed + 2_000_000
+    smoke = plan_experiment("landscape", "smoke", seeds=[0])
+    units = [u for u in smoke.units if isinstance(u, LandscapeUnit)]
+    assert {u.variant for u in units} == {
+        "rob1-pert1",
+        "rob0-pert1",
+        "rob1-pert0",
+        "rob0-pert0",
+    }
+    assert {(u.grid, u.n) for u in units} == {(3, 2)}
+    assert experiment_config("landscape").to_dict()["landscape"]["grid"] == {
+        "codesign/Catch-v0": 3,
+        "codesign/VPush-v0": 13,
+        "codesign/PandaUPush-v0": 3,
+        "codesign/Scoop-v0": 7,
+    }
+    with pytest.raises(ValueError, match="must be >= 2"):
+        LandscapeSettings(grid={"codesign/Scoop-v0": 1})
+    with pytest.raises(ValueError, match=r"landscape\.rollouts"):
+        LandscapeSettings(rollouts={"codesign/Scoop-v0": 0})

@@ -71,6 +71,17 @@ def test_success_only_scores_without_robustness_are_the_same() -> None:
     assert max(s.q_suc for s in a) > 0 and max(s.q_rob for s in a) > 0
     assert all(math.isnan(s.q_rob) for s in b)
     assert on.test_success(jobs[0][0], n=3) == off.test_success(jobs[0][0], n=3)
+    # The rollouts behind test_success: the same successes, q_rob only where computed.
+    count = on.test_rollouts
+    ron, roff = on.test_results(jobs[0][0], n=3), off.test_results(jobs[0][0], n=3)
+    assert on.test_rollouts == count + 3
+    assert [r.success for r in ron] == [r.success for r in roff]
+    assert np.mean([r.success for r in ron]) == on.test_success(jobs[0][0], n=3)[0]
+    assert all(math.isfinite(r.robustness) for r in ron)
+    assert all(math.isnan(r.robustness) for r in roff)
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match="n must be an integer"):
+            on.test_results(jobs[0][0], n=bad)
     with pytest.raises(ValueError, match="w = 1"):
         PolicyEvaluator(scoop, w=0.5, robustness=False)
     for ev in (on, off):
