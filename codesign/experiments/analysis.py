@@ -95,7 +95,9 @@ __all__ = [
     "fig7_snapshots",
     "final_designs",
     "landscape",
+    "landscape_coordinates",
     "landscape_effects",
+    "landscape_means",
     "landscape_seeds",
     "load_table1_runs",
     "n_roll",
@@ -829,6 +831,60 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
 )
 
 
+def landscape_coordinates(frame: pd.DataFrame) -> list[str]:
+    """The design coordinates of a :func:`landscape` frame that hold a value."""
+    return [
+        c for c in frame.columns if c not in _LANDSCAPE_META and frame[c].notna().any()
+    ]
+
+
+def landscape_means(
+    frame: pd.DataFrame, *, w: float | None = None, complete_only: bool = True
+) -> pd.DataFrame:
+    """The mean landscape over seeds: one record per (env, variant, design).
+
+    Args:
+        frame: A :func:`landscape` frame.
+        w: Also the objective S_w = w · q_suc + (1 − w) · q_rob of each seed,
+            averaged (column ``s_w``; in [0, 1]).
+        complete_only: Leave out partial units (default).
+
+    Returns:
+        Columns ``env``, ``variant``, the design's coordinates, ``n_bounds``,
+        ``on_boundary``, ``n_seeds``, ``q_suc``, ``q_rob`` (means over seeds), their
+        standard deviations over seeds ``q_suc_std``, ``q_rob_std``, and ``s_w``
+        (with ``w``). In grid order.
+
+    Raises:
+        ValueError: ``w`` outside [0, 1].
+    """
+    if w is not None and not 0.0 <= float(w) <= 1.0:
+        raise ValueError(f"w must lie in [0, 1], got {w!r}")
+    here = frame[frame["complete"]] if complete_only and not frame.empty else frame
+    out = []
+    for (env, variant), g in here.groupby(["env", "variant"], sort=False):
+        coords = landscape_coordinates(g)
+        by = g.groupby(coords, sort=False)
+        m = by.agg(
+            n_bounds=("n_bounds", "first"),
+            on_boundary=("on_boundary", "first"),
+            n_seeds=("seed", "nunique"),
+            q_suc=("q_suc", "mean"),
+            q_rob=("q_rob", "mean"),
+            q_suc_std=("q_suc", "std"),
+            q_rob_std=("q_rob", "std"),
+        ).reset_index()
+        if w is not None:
+            m["s_w"] = float(w) * m["q_suc"] + (1.0 - float(w)) * m["q_rob"]
+        m.insert(0, "variant", variant)
+        m.insert(0, "env", env)
+        out.append(m)
+    if not out:
+        cols = ["env", "variant", "n_bounds", "on_boundary", "n_seeds", "q_suc"]
+        return pd.DataFrame(columns=[*cols, "q_rob", "q_suc_std", "q_rob_std"])
+    return pd.concat(out, ignore_index=True)
+
+
 def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:
     """Per seed, what a landscape says about the box's boundary and about q_rob.
 
@@ -854,7 +910,7 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
     """
     cols = ["env", "variant", "seed", "n_designs", "n_boundary", "q_suc", "q_rob"]
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
-    coords = [c for c in frame.columns if c not in _LANDSCAPE_META]
+    coords = landscape_coordinates(frame)
     out = []
     for (env, variant, seed), g in here.groupby(["env", "variant", "seed"], sort=False):
         dims = int(g[coords].notna().any().sum())  # this env's coordinates

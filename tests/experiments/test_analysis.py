@@ -823,3 +823,15 @@ def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
     only0 = analysis.landscape_effects(frame, seeds=[0]).set_index("statistic")
     assert only0.loc["d_suc", "n"] == 1
     assert analysis.landscape(tmp_path, variants=["rob0-pert1"]).empty
+    # The mean landscape over the complete seeds, with S_w.
+    assert analysis.landscape_coordinates(frame) == ["l6", "kappa"]
+    means = analysis.landscape_means(frame, w=0.5)
+    assert len(means) == 9 and set(means["n_seeds"]) == {2}
+    corner = means.iloc[0]
+    assert (corner["l6"], corner["kappa"], corner["n_bounds"]) == (0.03, 0.0, 2)
+    assert corner["q_suc"] == pytest.approx(0.75)
+    assert corner["q_suc_std"] == pytest.approx(np.std([0.5, 1.0], ddof=1))
+    assert corner["s_w"] == pytest.approx(0.5 * 0.75 + 0.5 * 0.8)
+    assert "s_w" not in analysis.landscape_means(frame).columns
+    with pytest.raises(ValueError, match="w must lie"):
+        analysis.landscape_means(frame, w=2.0)
