@@ -798,8 +798,8 @@ def landscape(
     frame = pd.DataFrame(
         out, columns=[*cols, "q_suc", "q_rob", "n_bounds", "on_boundary"]
     )
-    if frame.empty:
-        return frame
+    if frame.empty:  # typed columns: a boolean mask of no rows still selects rows
+        return frame.astype({"complete": bool, "on_boundary": bool, "seed": int})
     frame["_env"] = frame["env"].map(_env_key)
     frame = frame.sort_values(["_env", "variant", "seed"], kind="stable")
     return frame.drop(columns="_env").reset_index(drop=True)

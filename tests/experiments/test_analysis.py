@@ -822,7 +822,10 @@ def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
     assert eff.loc["rho", "n"] == 1 and math.isnan(eff.loc["rho", "p"])
     only0 = analysis.landscape_effects(frame, seeds=[0]).set_index("statistic")
     assert only0.loc["d_suc", "n"] == 1
-    assert analysis.landscape(tmp_path, variants=["rob0-pert1"]).empty
+    none = analysis.landscape(tmp_path, variants=["rob0-pert1"])
+    assert none.empty and "env" in none[none["complete"]].columns
+    assert analysis.landscape_effects(none).empty
+    assert analysis.landscape_means(none).empty
     # The mean landscape over the complete seeds, with S_w.
     assert analysis.landscape_coordinates(frame) == ["l6", "kappa"]
     means = analysis.landscape_means(frame, w=0.5)
