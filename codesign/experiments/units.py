@@ -135,6 +135,19 @@ class Unit(ABC):
         """Whether the unit's results under ``root`` are complete for this config."""
         return self.state(Path(root)) == "complete"
 
+    def _checked(self, path: Path) -> dict[str, Any] | None:
+        """The unit's stored JSON at ``path``, if any.
+
+        Raises:
+            UnitConfigError: it was made with another config.
+        """
+        stored = _read_json(path)
+        if stored is not None:
+            fields = _diff(stored.get("unit", {}), self.describe())
+            if fields:
+                raise _mismatch(path, fields)
+        return stored
+
     def _record(self, complete: bool, **extra: Any) -> dict[str, Any]:
         return {
             "unit": self.describe(),
@@ -328,12 +341,9 @@ class SweepUnit(Unit):
         )
 
     def state(self, root: Path) -> State:
-        stored = _read_json(self.path(root))
+        stored = self._checked(self.path(root))
         if stored is None:
             return "missing"
-        fields = _diff(stored.get("unit", {}), self.describe())
-        if fields:
-            raise _mismatch(self.path(root), fields)
         return "complete" if len(stored.get("successes", [])) == self.n else "partial"
 
     def run(self, root: Path) -> bool:
@@ -629,12 +639,7 @@ class RetestUnit(Unit):
 
     def _stored(self, root: Path) -> dict[str, Any] | None:
         """The stored retest, if any (raises if it was made with another config)."""
-        stored = _read_json(self.path(root))
-        if stored is not None:
-            fields = _diff(stored.get("unit", {}), self.describe())
-            if fields:
-                raise _mismatch(self.path(root), fields)
-        return stored
+        return self._checked(self.path(root))
 
     @staticmethod
     def _is_complete(
@@ -915,16 +920,8 @@ class LandscapeUnit(Unit):
             }
         )
 
-    def _stored(self, root: Path) -> dict[str, Any] | None:
-        stored = _read_json(self.path(root))
-        if stored is not None:
-            fields = _diff(stored.get("unit", {}), self.describe())
-            if fields:
-                raise _mismatch(self.path(root), fields)
-        return stored
-
     def state(self, root: Path) -> State:
-        stored = self._stored(root)
+        stored = self._checked(self.path(root))
         if stored is None:
             return "missing"
         return "complete" if stored.get("complete") else "partial"
@@ -937,7 +934,7 @@ class LandscapeUnit(Unit):
         from codesign.policy import PolicyEvaluator
 
         t0 = time.perf_counter()
-        stored = self._stored(root)
+        stored = self._checked(self.path(root))
         if stored is not None and stored.get("complete"):
             return False
         policy = _load_policy(root, self.train_key, self.env_id)

@@ -69,6 +69,13 @@ def cli(*args: str, env: dict[str, str] | None = None) -> dict[str, Any]:
     return json.loads(proc.stdout)  # stdout holds the report and nothing else
 
 
+def copy_keys(src: Path, dst: Path, *keys: str) -> None:
+    """Copy the results files ``keys`` of the tree ``src`` into the tree ``dst``."""
+    for key in keys:
+        (dst / key).parent.mkdir(parents=True, exist_ok=True)
+        (dst / key).write_bytes((src / key).read_bytes())
+
+
 def snapshot(root: Path) -> dict[str, int]:
     # The results files (the runner's unit locks under .locks/ are bookkeeping).
     return {
@@ -286,12 +293,12 @@ def test_stress_tests_the_last_five_designs_at_each_sigma(
     # At the run's own sigma a stress unit is the retest's test of the last five.
     retest = json.loads((root / "retest/VPush/ga_w1_b1/seed0.json").read_text())
     copy = tmp_path / "copy"
-    for key in (
+    copy_keys(
+        root,
+        copy,
         "fig5/VPush/rob0-pert1/seed0/policy.pt",
         "table1/VPush/ga_w1_b1/seed0.json",
-    ):
-        (copy / key).parent.mkdir(parents=True, exist_ok=True)
-        (copy / key).write_bytes((root / key).read_bytes())
+    )
     unit = StressUnit(
         env_id="codesign/VPush-v0",
         row="ga_w1_b1",
@@ -345,9 +352,7 @@ def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> 
     assert len(frame) == 3 and frame["on_boundary"].tolist() == [True, False, True]
     # Interrupted after one design (marked): a rerun keeps it and tests the rest.
     copy = tmp_path / "copy"
-    key = "fig5/VPush/rob1-pert1/seed0/policy.pt"
-    (copy / key).parent.mkdir(parents=True)
-    (copy / key).write_bytes((root / key).read_bytes())
+    copy_keys(root, copy, "fig5/VPush/rob1-pert1/seed0/policy.pt")
     unit = LandscapeUnit(
         env_id="codesign/VPush-v0",
         variant="rob1-pert1",
@@ -417,13 +422,13 @@ def test_retest_resumes_and_detects_a_recomputed_run(
     tree: dict, tmp_path: Path
 ) -> None:
     ref, root = tree["root"], tmp_path / "copy"
-    for key in (
+    copy_keys(
+        ref,
+        root,
         "fig5/VPush/rob1-pert1/seed0/policy.pt",
         "table1/VPush/mtbo_wlt1_b1/seed0.json",
         "retest/VPush/mtbo_wlt1_b1/seed0.json",
-    ):
-        (root / key).parent.mkdir(parents=True, exist_ok=True)
-        (root / key).write_bytes((ref / key).read_bytes())
+    )
     unit = RetestUnit(
         env_id="codesign/VPush-v0",
         row="mtbo_wlt1_b1",
