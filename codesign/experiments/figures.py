@@ -543,9 +543,10 @@ def plot_landscape(
     One panel per quantity: q_suc, q_rob and, with ``w``, the objective
     S_w = w · q_suc + (1 − w) · q_rob; each with its own colour scale, every grid
     design's value written in its cell (up to 9 x 9) and the panel's best design
-    outlined in red; ``designs`` are drawn as magenta rings. A 1-D box is drawn as
-    curves (mean ± std over seeds, the best point starred). A box of more than two
-    coordinates is drawn over ``x`` and ``y``, averaged over the others.
+    outlined in red (of tied designs the first in grid order); ``designs`` are drawn
+    as magenta rings. A 1-D box is drawn as curves (mean ± std over seeds, the best
+    point starred). A box of more than two coordinates is drawn over ``x`` and
+    ``y``, averaged over the others.
 
     Args:
         source: A :func:`~codesign.experiments.analysis.landscape` frame of one env
@@ -625,7 +626,9 @@ def plot_landscape(
                         fontsize=6,
                         color="white" if light else "black",
                     )
-        bi, bj = np.unravel_index(int(np.nanargmax(z)), z.shape)
+        # Ties go to the first design in grid order (x slowest), as pandas' idxmax
+        # over a landscape frame breaks them.
+        bj, bi = np.unravel_index(int(np.nanargmax(z.T)), z.T.shape)
         dx = (xs[-1] - xs[0]) / max(1, len(xs) - 1)
         dy = (ys[-1] - ys[0]) / max(1, len(ys) - 1)
         ax.add_patch(
