@@ -235,6 +235,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "variants": args.variants,
         "rows": args.rows,
         "sigmas": args.sigmas,
+        "rollouts": args.rollouts,
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -392,8 +393,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--sigmas",
         type=float,
         nargs="+",
-        help="fig6/stress: the test disturbances sigma_eps for every env (default: "
-        "the preset's; fig6 the paper's sweep, stress 0 and the sweep's top)",
+        help="fig6/stress/landscape: the test disturbances sigma_eps for every env "
+        "(default: the preset's; fig6 the paper's sweep, stress 0 and the sweep's "
+        "top, landscape the env's training sigma_eps)",
+    )
+    p.add_argument(
+        "--rollouts",
+        type=int,
+        help="landscape: test rollouts per design (default: the preset's, paper 32)",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")

@@ -737,10 +737,10 @@ def landscape(
 ) -> pd.DataFrame:
     """Per-design test success and q_rob of the ``landscape`` units.
 
-    One record per (env, variant, seed, design) of
+    One record per (env, variant, σ_ε, seed, design) of
     :class:`~codesign.experiments.units.LandscapeUnit` files
-    (``landscape/<Env>/<variant>/seed<k>.json``); a partial unit contributes the
-    designs it has, marked ``complete=False``.
+    (``landscape/<Env>/<variant>[-sigma<σ>]/seed<k>.json``); a partial unit
+    contributes the designs it has, marked ``complete=False``.
 
     Args:
         root: The results tree, or several read as one (:data:`Roots`).
@@ -748,9 +748,11 @@ def landscape(
         variants: Training variants (default: every one in the trees).
 
     Returns:
-        Columns ``env``, ``variant``, ``seed``, ``complete``, ``n`` (rollouts of the
-        design), the design's coordinates (the design space's parameter names; the
-        union over envs, NaN where an env lacks one), ``q_suc``, ``q_rob`` (means
+        Columns ``env``, ``variant``, ``sigma`` (σ_ε of the rollouts),
+        ``default_sigma`` (the env's default σ_ε: the unit set none), ``seed``,
+        ``complete``, ``n`` (rollouts of the design), the design's coordinates
+        (the design space's parameter names; the union over envs, NaN where an env
+        lacks one), ``q_suc``, ``q_rob`` (means
         over the rollouts), ``n_bounds`` (how many coordinates sit on a bound of the
         box: 0 inside, 1 on an edge of a 2-D box, 2 at a corner) and ``on_boundary``
         (``n_bounds > 0``). Sorted by env, variant, seed, then grid order.
@@ -761,13 +763,16 @@ def landscape(
     keep = None if variants is None else set(variants)
     out: list[dict[str, Any]] = []
     names: list[str] = []
-    for env, variant, files in _seed_files(root, "landscape", envs):
-        if keep is not None and variant not in keep:
-            continue
+    for env, cell, files in _seed_files(root, "landscape", envs):
         for seed, path in files:
             data = _read_json(path)
             if data is None:
                 continue
+            unit = data.get("unit", {})
+            variant = str(unit.get("variant", cell))
+            if keep is not None and variant not in keep:
+                continue
+            sigma = data.get("sigma")
             params = data.get("parameters", [])
             pnames = [str(p["name"]) for p in params]
             names += [n for n in pnames if n not in names]
@@ -784,6 +789,8 @@ def landscape(
                     dict(
                         env=env,
                         variant=variant,
+                        sigma=math.nan if sigma is None else float(sigma),
+                        default_sigma="sigma" not in unit,
                         seed=seed,
                         complete=bool(data.get("complete")),
                         n=len(suc),
@@ -794,14 +801,16 @@ def landscape(
                         on_boundary=hits > 0,
                     )
                 )
-    cols = ["env", "variant", "seed", "complete", "n", *names]
+    cols = ["env", "variant", "sigma", "default_sigma", "seed", "complete", "n", *names]
     frame = pd.DataFrame(
         out, columns=[*cols, "q_suc", "q_rob", "n_bounds", "on_boundary"]
     )
     if frame.empty:  # typed columns: a boolean mask of no rows still selects rows
-        return frame.astype({"complete": bool, "on_boundary": bool, "seed": int})
+        return frame.astype(
+            {"complete": bool, "on_boundary": bool, "default_sigma": bool, "seed": int}
+        )
     frame["_env"] = frame["env"].map(_env_key)
-    frame = frame.sort_values(["_env", "variant", "seed"], kind="stable")
+    frame = frame.sort_values(["_env", "variant", "sigma", "seed"], kind="stable")
     return frame.drop(columns="_env").reset_index(drop=True)
 
 
@@ -812,6 +821,8 @@ def landscape(
 _LANDSCAPE_META = (
     "env",
     "variant",
+    "sigma",
+    "default_sigma",
     "seed",
     "complete",
     "n",
@@ -829,6 +840,10 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
     "d_rob_corner",
     "d_rob_edge",
 )
+
+
+#: A landscape's cell: one policy variant of one env at one σ_ε.
+_LANDSCAPE_CELL = ["env", "variant", "sigma"]
 
 
 def landscape_coordinates(frame: pd.DataFrame) -> list[str]:
@@ -850,7 +865,8 @@ def landscape_means(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, the design's coordinates, ``n_bounds``,
+        Columns ``env``, ``variant``, ``sigma``, the design's coordinates,
+        ``n_bounds``,
         ``on_boundary``, ``n_seeds``, ``q_suc``, ``q_rob`` (means over seeds), their
         standard deviations over seeds ``q_suc_std``, ``q_rob_std``, and ``s_w``
         (with ``w``). In grid order.
@@ -862,7 +878,7 @@ def landscape_means(
         raise ValueError(f"w must lie in [0, 1], got {w!r}")
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     out = []
-    for (env, variant), g in here.groupby(["env", "variant"], sort=False):
+    for (env, variant, sigma), g in here.groupby(_LANDSCAPE_CELL, sort=False):
         coords = landscape_coordinates(g)
         by = g.groupby(coords, sort=False)
         m = by.agg(
@@ -876,11 +892,13 @@ def landscape_means(
         ).reset_index()
         if w is not None:
             m["s_w"] = float(w) * m["q_suc"] + (1.0 - float(w)) * m["q_rob"]
+        m.insert(0, "sigma", sigma)
         m.insert(0, "variant", variant)
         m.insert(0, "env", env)
         out.append(m)
     if not out:
-        cols = ["env", "variant", "n_bounds", "on_boundary", "n_seeds", "q_suc"]
+        cols = ["env", "variant", "sigma", "n_bounds", "on_boundary", "n_seeds"]
+        cols += ["q_suc"]
         return pd.DataFrame(columns=[*cols, "q_rob", "q_suc_std", "q_rob_std"])
     return pd.concat(out, ignore_index=True)
 
@@ -888,8 +906,8 @@ def landscape_means(
 def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:
     """Per seed, what a landscape says about the box's boundary and about q_rob.
 
-    For each (env, variant, seed) of a :func:`landscape` frame, over its designs'
-    means q_suc(d) and q_rob(d):
+    For each (env, variant, σ_ε, seed) of a :func:`landscape` frame, over its
+    designs' means q_suc(d) and q_rob(d):
 
     * ``d_suc`` / ``d_rob``: mean over the designs on the boundary (``on_boundary``)
       minus mean over the designs inside;
@@ -904,15 +922,19 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, ``seed``, ``n_designs``, ``n_boundary``,
+        Columns ``env``, ``variant``, ``sigma``, ``seed``, ``n_designs``,
+        ``n_boundary``,
         ``q_suc``, ``q_rob`` (means over every design), then
         :data:`LANDSCAPE_STATISTICS`.
     """
-    cols = ["env", "variant", "seed", "n_designs", "n_boundary", "q_suc", "q_rob"]
+    cols = ["env", "variant", "sigma", "seed", "n_designs", "n_boundary", "q_suc"]
+    cols += ["q_rob"]
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     coords = landscape_coordinates(frame)
     out = []
-    for (env, variant, seed), g in here.groupby(["env", "variant", "seed"], sort=False):
+    for (env, variant, sigma, seed), g in here.groupby(
+        [*_LANDSCAPE_CELL, "seed"], sort=False
+    ):
         dims = int(g[coords].notna().any().sum())  # this env's coordinates
         inside = g[~g["on_boundary"]]
         corner = g[g["n_bounds"] == dims]
@@ -920,6 +942,7 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
         rec: dict[str, Any] = dict(
             env=env,
             variant=variant,
+            sigma=sigma,
             seed=int(seed),
             n_designs=len(g),
             n_boundary=int(g["on_boundary"].sum()),
@@ -960,7 +983,7 @@ def landscape_effects(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Per (env, variant, statistic of :data:`LANDSCAPE_STATISTICS`): ``n`` (seeds
+        Per (env, variant, σ_ε, statistic of :data:`LANDSCAPE_STATISTICS`): ``n`` (seeds
         with a finite value; a seed whose success is constant over the grid has no
         ``rho``), ``mean`` (``diff``'s mean), ``std``, ``t``, ``p``.
     """
@@ -968,7 +991,7 @@ def landscape_effects(
     if seeds is not None:
         per_seed = per_seed[per_seed["seed"].isin(_seed_set(seeds))]
     out = []
-    for (env, variant), g in per_seed.groupby(["env", "variant"], sort=False):
+    for (env, variant, sigma), g in per_seed.groupby(_LANDSCAPE_CELL, sort=False):
         for name in LANDSCAPE_STATISTICS:
             v = g[name].to_numpy(float)
             r = _paired(v[np.isfinite(v)])
@@ -976,6 +999,7 @@ def landscape_effects(
                 dict(
                     env=env,
                     variant=variant,
+                    sigma=sigma,
                     statistic=name,
                     n=int(r["n"]),
                     mean=r["diff"],
@@ -984,7 +1008,7 @@ def landscape_effects(
                     p=r["p"],
                 )
             )
-    cols = ["env", "variant", "statistic", "n", "mean", "std", "t", "p"]
+    cols = ["env", "variant", "sigma", "statistic", "n", "mean", "std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
 
 

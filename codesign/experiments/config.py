@@ -263,6 +263,23 @@ def _check_positive_int(name: str, value: Any) -> int:
     return value
 
 
+def _check_sigma_list(name: str, sigmas: Any) -> tuple[float, ...]:
+    """A non-empty list of distinct (to 2 decimals: file names) finite σ_ε >= 0."""
+    values = tuple(sigmas)
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ValueError(f"{name} must hold numbers, got {v!r}")
+        if not (math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must hold finite values >= 0, got {v!r}")
+    keys = [f"{float(v):.2f}" for v in values]
+    if not values or len(set(keys)) != len(keys):
+        raise ValueError(
+            f"{name} must be a non-empty list of distinct values (to 2 decimals), "
+            f"got {list(values)}"
+        )
+    return tuple(float(v) for v in values)
+
+
 def _check_per_env(name: str, mapping: dict[str, Any], envs: tuple[str, ...]) -> None:
     missing = [e for e in envs if e not in mapping]
     if missing:
@@ -390,12 +407,16 @@ class LandscapeSettings:
         grid: Points per axis, per env id (>= 2).
         rollouts: Test rollouts per design, per env id (tasks stratified over H,
             as :meth:`~codesign.policy.PolicyEvaluator.test_success`).
+        sigmas: σ_ε of the rollouts, per env id: one landscape per value; an env
+            not listed has one at its default σ_ε (the training σ_ε of the ``pert1``
+            variants).
     """
 
     grid: dict[str, int] = field(default_factory=lambda: dict(LANDSCAPE_GRID))
     rollouts: dict[str, int] = field(
         default_factory=lambda: dict.fromkeys(LANDSCAPE_GRID, 32)
     )
+    sigmas: dict[str, tuple[float, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name in ("grid", "rollouts"):
@@ -408,6 +429,15 @@ class LandscapeSettings:
                 raise ValueError(
                     f"landscape.grid[{env_id!r}] must be >= 2 (both bounds), got {g}"
                 )
+        sigmas = {
+            env_id: _check_sigma_list(f"landscape.sigmas[{env_id!r}]", values)
+            for env_id, values in self.sigmas.items()
+        }
+        object.__setattr__(self, "sigmas", sigmas)
+
+    def sigmas_of(self, env_id: str) -> tuple[float | None, ...]:
+        """The σ_ε of an env's landscapes (``None``: the env's default)."""
+        return self.sigmas.get(env_id, (None,))
 
 
 @dataclass(frozen=True)
@@ -453,26 +483,10 @@ class DesignSettings:
             object.__setattr__(self, name, mapping)
             for env_id, value in mapping.items():
                 _check_positive_int(f"{name}[{env_id!r}]", value)
-        stress = {}
-        for env_id, sigmas in self.stress_sigmas.items():
-            values = tuple(sigmas)
-            for v in values:
-                if isinstance(v, bool) or not isinstance(v, int | float):
-                    raise ValueError(
-                        f"stress_sigmas[{env_id!r}] must hold numbers, got {v!r}"
-                    )
-                if not (math.isfinite(v) and v >= 0):
-                    raise ValueError(
-                        f"stress_sigmas[{env_id!r}] must hold finite values >= 0, "
-                        f"got {v!r}"
-                    )
-            keys = [f"{float(v):.2f}" for v in values]
-            if not values or len(set(keys)) != len(keys):
-                raise ValueError(
-                    f"stress_sigmas[{env_id!r}] must be a non-empty list of distinct "
-                    f"values (to 2 decimals), got {list(values)}"
-                )
-            stress[env_id] = tuple(float(v) for v in values)
+        stress = {
+            env_id: _check_sigma_list(f"stress_sigmas[{env_id!r}]", sigmas)
+            for env_id, sigmas in self.stress_sigmas.items()
+        }
         object.__setattr__(self, "stress_sigmas", stress)
         methods = {r.method for r in DESIGN_ROWS.values()}
         for name in ("method_iterations", "method_n_rollouts", "method_configs"):
@@ -687,6 +701,7 @@ class ExperimentConfig:
             "landscape": {
                 "grid": mine(self.landscape.grid),
                 "rollouts": mine(self.landscape.rollouts),
+                "sigmas": {k: list(v) for k, v in mine(self.landscape.sigmas).items()},
             },
         }
 
@@ -709,6 +724,7 @@ def experiment_config(
     variants: tuple[str, ...] | list[str] | None = None,
     rows: tuple[str, ...] | list[str] | None = None,
     sigmas: tuple[float, ...] | list[float] | None = None,
+    rollouts: int | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -725,7 +741,10 @@ def experiment_config(
             (Table I's seven; ``fig7`` always uses :data:`FIG7_ROWS`, ``factorial``
             and ``stress`` default to :data:`FACTORIAL_PLAN_ROWS`).
         sigmas: σ_ε values for every env instead of the preset's: the Fig. 6 points
-            (``fig6``) or the stress tests (``stress``); other kinds take none.
+            (``fig6``), the stress tests (``stress``) or the landscapes
+            (``landscape``; by default one at the env's σ_ε); other kinds take none.
+        rollouts: ``landscape`` only: test rollouts per design for every env
+            instead of the preset's.
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -771,15 +790,27 @@ def experiment_config(
         design = DesignSettings.paper(tuple(known))
         landscape = LandscapeSettings()
     if sigmas is not None:
-        if kind not in ("fig6", "stress"):
-            raise ValueError(f"sigmas applies to kinds fig6 and stress, not {kind!r}")
+        if kind not in ("fig6", "stress", "landscape"):
+            raise ValueError(
+                f"sigmas applies to kinds fig6, stress and landscape, not {kind!r}"
+            )
         chosen = dict.fromkeys(known, tuple(sigmas))
         if kind == "fig6":
             sweep = SweepSettings(
                 sigmas=chosen, rollouts_per_point=sweep.rollouts_per_point
             )
-        else:
+        elif kind == "stress":
             design = dataclasses.replace(design, stress_sigmas=chosen)
+        else:
+            landscape = dataclasses.replace(
+                landscape, sigmas=dict.fromkeys(env_ids, tuple(sigmas))
+            )
+    if rollouts is not None:
+        if kind != "landscape":
+            raise ValueError(f"rollouts applies to kind landscape, not {kind!r}")
+        landscape = dataclasses.replace(
+            landscape, rollouts=dict.fromkeys(env_ids, rollouts)
+        )
     return ExperimentConfig(
         kind=kind,
         preset=preset,

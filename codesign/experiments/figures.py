@@ -549,8 +549,8 @@ def plot_landscape(
     ``y``, averaged over the others.
 
     Args:
-        source: A :func:`~codesign.experiments.analysis.landscape` frame of one env
-            and one variant (complete units only are drawn).
+        source: A :func:`~codesign.experiments.analysis.landscape` frame of one env,
+            one variant and one σ_ε (complete units only are drawn).
         path: The PNG to write (a PDF is written beside it).
         x, y: Design coordinates on the axes (default: the first two).
         w: Add the S_w panel with this weight of success (in [0, 1]).
@@ -559,8 +559,8 @@ def plot_landscape(
             design marked many times is one ring).
 
     Raises:
-        ValueError: The frame holds several envs or variants, ``x`` / ``y`` is not a
-            coordinate, or ``w`` is outside [0, 1].
+        ValueError: The frame holds several envs, variants or σ_ε, ``x`` / ``y`` is
+            not a coordinate, or ``w`` is outside [0, 1].
     """
     if w is not None and not 0.0 <= float(w) <= 1.0:
         raise ValueError(f"w must lie in [0, 1], got {w!r}")
@@ -569,14 +569,13 @@ def plot_landscape(
         fig, axes = _subplots(1, 1, (6, 2.5))
         _no_data(axes[0][0], "no complete landscape")
         return _save(fig, path)
-    for col in ("env", "variant"):
-        found = sorted(set(here[col]))
+    for col in ("env", "variant", "sigma"):
+        found = sorted(set(here[col].round(6) if col == "sigma" else here[col]))
         if len(found) != 1:
             raise ValueError(f"plot_landscape draws one {col} at a time, got {found}")
     env, variant = here["env"].iloc[0], here["variant"].iloc[0]
-    meta = {"env", "variant", "seed", "complete", "n", "q_suc", "q_rob"}
-    meta |= {"n_bounds", "on_boundary"}
-    coords = [c for c in here.columns if c not in meta and here[c].notna().any()]
+    sigma = float(here["sigma"].iloc[0])
+    coords = analysis.landscape_coordinates(here)
     x = x if x is not None else coords[0]
     y = y if y is not None else (coords[1] if len(coords) > 1 else None)
     for c in (x, y):
@@ -654,8 +653,8 @@ def plot_landscape(
         ax.set_ylabel(y)
         ax.set_title(label, fontsize=9)
     fig.suptitle(
-        f"{ENV_LABELS.get(env, env)}, {variant}: mean over {n_seeds} seeds"
-        + ("" if len(coords) <= len(axes_of) else " and the other coordinates"),
+        f"{ENV_LABELS.get(env, env)}, {variant}, σ_ε = {sigma:g}: mean over {n_seeds} "
+        "seeds" + ("" if len(coords) <= len(axes_of) else " and the other coordinates"),
         fontsize=9,
     )
     return _save(fig, path)

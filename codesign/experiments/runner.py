@@ -236,6 +236,7 @@ def plan_experiment(
     variants: list[str] | tuple[str, ...] | None = None,
     rows: list[str] | tuple[str, ...] | None = None,
     sigmas: list[float] | tuple[float, ...] | None = None,
+    rollouts: int | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -243,7 +244,7 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows, sigmas: See
+        preset, envs, seeds, variants, rows, sigmas, rollouts: See
             :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
@@ -260,7 +261,7 @@ def plan_experiment(
         training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
-        if any(a is not None for a in (envs, seeds, variants, rows, sigmas)):
+        if any(a is not None for a in (envs, seeds, variants, rows, sigmas, rollouts)):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
     else:
@@ -272,6 +273,7 @@ def plan_experiment(
             variants=variants,
             rows=rows,
             sigmas=sigmas,
+            rollouts=rollouts,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -300,7 +302,7 @@ def plan_experiment(
             for variant in config.variants:
                 for seed in config.seeds:
                     tkey = train_key(env_id, variant, seed)
-                    units.append(
+                    units += [
                         LandscapeUnit(
                             env_id=env_id,
                             variant=variant,
@@ -309,8 +311,10 @@ def plan_experiment(
                             n=config.landscape.rollouts[env_id],
                             train_key=tkey,
                             train_frames=train[tkey].ppo.total_frames,
+                            sigma=sigma,
                         )
-                    )
+                        for sigma in config.landscape.sigmas_of(env_id)
+                    ]
     elif config.kind in DESIGN_KINDS:
         from codesign.experiments.design import PAPER_SETTINGS
 
@@ -500,6 +504,7 @@ def run_experiment(
     variants: list[str] | tuple[str, ...] | None = None,
     rows: list[str] | tuple[str, ...] | None = None,
     sigmas: list[float] | tuple[float, ...] | None = None,
+    rollouts: int | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -512,7 +517,7 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas: Narrow the preset's selections
+        envs, seeds, variants, rows, sigmas, rollouts: Narrow the preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
@@ -545,6 +550,7 @@ def run_experiment(
         variants=variants,
         rows=rows,
         sigmas=sigmas,
+        rollouts=rollouts,
     )
     config = plan.config
     root_path = Path(root).resolve()

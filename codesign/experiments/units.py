@@ -823,6 +823,11 @@ LANDSCAPE_PROTOCOL = (
     "H, the same seeded disturbance sequences for every design, the env's default σ_ε, "
     "deterministic actions, q_rob computed"
 )
+LANDSCAPE_SIGMA_PROTOCOL = (
+    "PolicyEvaluator.test_results(d, n) for every d of the grid: tasks stratified over "
+    "H, the same seeded disturbance sequences for every design (scaled by the unit's "
+    "σ_ε), deterministic actions, q_rob computed"
+)
 
 
 def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
@@ -862,8 +867,11 @@ class LandscapeUnit(Unit):
     ``seed + LANDSCAPE_SEED_OFFSET``, so every design meets the same tasks, initial
     states and disturbance draws (common random numbers): two designs' difference is
     theirs, not the rollouts'. σ_ε is the env's default (the training σ_ε of the
-    ``pert1`` variants), actions are deterministic, q_rob is computed per rollout.
-    The file is written after every design; a rerun tests only the designs missing.
+    ``pert1`` variants) unless ``sigma`` is given: then the file is
+    ``landscape/<Env>/<variant>-sigma<σ:.2f>/seed<k>.json`` and the rollouts are the
+    default's with the disturbance scaled. Actions are deterministic, q_rob is
+    computed per rollout. The file is written after every design; a rerun tests only
+    the designs missing.
 
     Attributes:
         env_id: The environment.
@@ -874,6 +882,7 @@ class LandscapeUnit(Unit):
         train_key: Key of the :class:`TrainUnit` whose policy is rolled out.
         train_frames: That unit's frame budget (a policy trained further makes this
             map stale, which :meth:`state` reports).
+        sigma: σ_ε of the rollouts (``>= 0``); ``None``: the env's default.
     """
 
     env_id: str
@@ -883,6 +892,7 @@ class LandscapeUnit(Unit):
     n: int
     train_key: str
     train_frames: int
+    sigma: float | None = field(default=None, kw_only=True)
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -890,11 +900,23 @@ class LandscapeUnit(Unit):
             raise ValueError(f"grid must be an integer >= 2, got {self.grid!r}")
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
             raise ValueError(f"n must be an integer >= 1, got {self.n!r}")
+        s = self.sigma
+        if s is not None:
+            if isinstance(s, bool) or not isinstance(s, int | float):
+                raise ValueError(f"sigma must be a number >= 0 or None, got {s!r}")
+            if not (math.isfinite(s) and s >= 0):
+                raise ValueError(f"sigma must be finite and >= 0, got {s!r}")
+            object.__setattr__(self, "sigma", float(s))
 
     @property
     def key(self) -> str:  # type: ignore[override]
         env = short_name(self.env_id)
-        return f"landscape/{env}/{self.variant}/seed{self.seed}"
+        cell = (
+            self.variant
+            if self.sigma is None
+            else f"{self.variant}-sigma{self.sigma:.2f}"
+        )
+        return f"landscape/{env}/{cell}/seed{self.seed}"
 
     @property
     def deps(self) -> tuple[str, ...]:  # type: ignore[override]
@@ -917,6 +939,12 @@ class LandscapeUnit(Unit):
                 "policy": f"{self.train_key}/policy.pt",
                 "policy_total_frames": self.train_frames,
                 "protocol": LANDSCAPE_PROTOCOL,
+                # Only when set: the default's files (made before sigma existed) match.
+                **(
+                    {}
+                    if self.sigma is None
+                    else {"sigma": self.sigma, "protocol": LANDSCAPE_SIGMA_PROTOCOL}
+                ),
             }
         )
 
@@ -942,6 +970,7 @@ class LandscapeUnit(Unit):
             policy,
             self.env_id,
             n_rollouts=1,
+            sigma=self.sigma,
             seed=self.seed + LANDSCAPE_SEED_OFFSET,
             deterministic=True,
             robustness=True,

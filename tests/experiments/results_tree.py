@@ -186,11 +186,14 @@ def write_landscape(
     variant: str = "rob1-pert1",
     parameters: Sequence[dict[str, Any]] = SCOOP_PARAMETERS,
     complete: bool = True,
+    sigma: float | None = None,
 ) -> Path:
-    """A ``landscape/<env>/<variant>/seed<k>.json`` as
+    """A ``landscape/<env>/<variant>[-sigma<σ>]/seed<k>.json`` as
     :class:`~codesign.experiments.units.LandscapeUnit` writes it: per design its
-    coordinates and per-rollout successes and q_rob."""
-    path = root / "landscape" / env / variant / f"seed{seed}.json"
+    coordinates and per-rollout successes and q_rob (``sigma``: a unit that set its
+    σ_ε; ``None``: the env's default, recorded as 0.1)."""
+    cell = variant if sigma is None else f"{variant}-sigma{sigma:.2f}"
+    path = root / "landscape" / env / cell / f"seed{seed}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     recs = [
         dict(
@@ -202,10 +205,13 @@ def write_landscape(
         )
         for d, suc, rob in designs
     ]
+    unit: dict[str, Any] = {"kind": "landscape", "seed": seed, "variant": variant}
+    if sigma is not None:
+        unit["sigma"] = sigma
     data = dict(
-        unit={"kind": "landscape", "seed": seed, "variant": variant},
+        unit=unit,
         complete=complete,
-        sigma=0.1,
+        sigma=0.1 if sigma is None else sigma,
         parameters=list(parameters),
         designs=recs,
     )

@@ -822,6 +822,22 @@ def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
     assert eff.loc["rho", "n"] == 1 and math.isnan(eff.loc["rho", "p"])
     only0 = analysis.landscape_effects(frame, seeds=[0]).set_index("statistic")
     assert only0.loc["d_suc", "n"] == 1
+    # A landscape of the same policy at another sigma is a cell of its own.
+    write_landscape(
+        tmp_path, 0, _scoop_grid3((half, 0.2), (ones, 0.8), (ones, 0.5)), sigma=0.6
+    )
+    both = analysis.landscape(tmp_path)
+    assert set(both["variant"]) == {"rob1-pert1"}
+    assert both.groupby("sigma").size().to_dict() == {0.1: 20, 0.6: 9}
+    assert both.groupby("sigma")["default_sigma"].all().to_dict() == {
+        0.1: True,
+        0.6: False,
+    }
+    eff2 = analysis.landscape_effects(both).set_index(["sigma", "statistic"])
+    assert eff2.loc[(0.1, "d_suc"), "mean"] == pytest.approx(-0.1875)  # unchanged
+    assert eff2.loc[(0.6, "d_suc"), "mean"] == pytest.approx(0.5)  # 1.0 - 0.5
+    assert eff2.loc[(0.6, "rho"), "n"] == 1
+    assert set(analysis.landscape_means(both)["sigma"]) == {0.1, 0.6}
     none = analysis.landscape(tmp_path, variants=["rob0-pert1"])
     assert none.empty and "env" in none[none["complete"]].columns
     assert analysis.landscape_effects(none).empty

@@ -222,6 +222,10 @@ def test_plot_landscape(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="one env at a time"):
         both = pd.concat([frame, analysis.landscape(vpush)])
         figures.plot_landscape(both, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="one sigma at a time"):
+        figures.plot_landscape(
+            pd.concat([frame, frame.assign(sigma=0.6)]), tmp_path / "x.png"
+        )
     with pytest.raises(ValueError, match="not a design coordinate"):
         figures.plot_landscape(frame, tmp_path / "x.png", x="alpha3")
     with pytest.raises(ValueError, match=r"w must lie in \[0, 1\]"):

@@ -376,6 +376,19 @@ def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> 
     other = LandscapeUnit(**{**unit.__dict__, "n": 3})
     with pytest.raises(ValueError, match="n"):
         other.state(copy)
+    # At another sigma: its own file, the same seeded rollouts with the disturbance
+    # scaled (the evaluator's at that sigma).
+    strong = LandscapeUnit(**{**unit.__dict__, "sigma": 0.9})
+    assert strong.run(copy) is True
+    at = json.loads(strong.path(copy).read_text())
+    assert strong.path(copy).parent.name == "rob1-pert1-sigma0.90"
+    assert at["sigma"] == 0.9 and at["unit"]["sigma"] == 0.9
+    ev9 = PolicyEvaluator(policy, seed=LANDSCAPE_SEED_OFFSET, sigma=0.9)
+    for d in at["designs"]:
+        runs = ev9.test_results(d["design"], n=2)
+        assert d["successes"] == [r.success for r in runs]
+    ev9.close()
+    assert unit.state(copy) == "complete"  # the default's file is untouched
     for bad in ({"grid": 1}, {"n": 0}, {"grid": True}):
         with pytest.raises(ValueError):
             LandscapeUnit(**{**unit.__dict__, **bad})

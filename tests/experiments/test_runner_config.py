@@ -311,6 +311,32 @@ def test_landscape_plan_and_settings() -> None:
         "codesign/PandaUPush-v0": 3,
         "codesign/Scoop-v0": 7,
     }
+    # --sigmas and --rollouts: one landscape per sigma, with its own file.
+    at = plan_experiment(
+        "landscape",
+        "paper",
+        envs=["Scoop"],
+        seeds=[0],
+        variants=["rob1-pert1"],
+        sigmas=[0.6, 0.9],
+        rollouts=16,
+    )
+    maps = [u for u in at.units if isinstance(u, LandscapeUnit)]
+    assert [(u.sigma, u.n) for u in maps] == [(0.6, 16), (0.9, 16)]
+    assert maps[0].key == "landscape/Scoop/rob1-pert1-sigma0.60/seed0"
+    assert maps[0].describe()["sigma"] == 0.6
+    assert (
+        "sigma"
+        not in plan_experiment(
+            "landscape", "paper", envs=["Scoop"], seeds=[0], variants=["rob1-pert1"]
+        )
+        .units[-1]
+        .describe()
+    )
+    with pytest.raises(ValueError, match="rollouts applies to kind landscape"):
+        experiment_config("table1", rollouts=16)
+    with pytest.raises(ValueError, match="sigma must be finite"):
+        LandscapeUnit(**{**maps[0].__dict__, "sigma": -1.0})
     with pytest.raises(ValueError, match="must be >= 2"):
         LandscapeSettings(grid={"codesign/Scoop-v0": 1})
     with pytest.raises(ValueError, match=r"landscape\.rollouts"):
