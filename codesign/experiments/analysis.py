@@ -98,6 +98,7 @@ __all__ = [
     "landscape_coordinates",
     "landscape_effects",
     "landscape_means",
+    "landscape_peaks",
     "landscape_seeds",
     "load_table1_runs",
     "n_roll",
@@ -901,6 +902,42 @@ def landscape_means(
         cols += ["q_suc"]
         return pd.DataFrame(columns=[*cols, "q_rob", "q_suc_std", "q_rob_std"])
     return pd.concat(out, ignore_index=True)
+
+
+def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFrame:
+    """Where each quantity of the mean landscape peaks: one record per (env, variant,
+    σ_ε, quantity) for ``q_suc``, ``q_rob`` and (with ``w``) ``s_w``.
+
+    Args:
+        frame: A :func:`landscape` frame (complete units only are read).
+        w: Weight of success in S_w (in [0, 1]); ``None``: no S_w peak.
+
+    Returns:
+        Columns ``env``, ``variant``, ``sigma``, ``peak_of``, the peak design's
+        coordinates, its mean ``q_suc`` and ``q_rob`` and its ``n_bounds``. Of tied
+        designs the first in grid order.
+    """
+    means = landscape_means(frame, w=w)
+    quantities = ("q_suc", "q_rob") if w is None else ("q_suc", "q_rob", "s_w")
+    names = landscape_coordinates(frame)
+    out = []
+    for (env, variant, sigma), g in means.groupby(_LANDSCAPE_CELL, sort=False):
+        coords = [c for c in names if c in g and g[c].notna().any()]
+        for q in quantities:
+            best = g.loc[g[q].idxmax()]
+            out.append(
+                dict(
+                    env=env,
+                    variant=variant,
+                    sigma=sigma,
+                    peak_of=q,
+                    **{c: float(best[c]) for c in coords},
+                    q_suc=float(best["q_suc"]),
+                    q_rob=float(best["q_rob"]),
+                    n_bounds=int(best["n_bounds"]),
+                )
+            )
+    return pd.DataFrame(out)
 
 
 def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:

@@ -852,5 +852,14 @@ def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
     assert corner["q_suc_std"] == pytest.approx(np.std([0.5, 1.0], ddof=1))
     assert corner["s_w"] == pytest.approx(0.5 * 0.75 + 0.5 * 0.8)
     assert "s_w" not in analysis.landscape_means(frame).columns
+    peaks = analysis.landscape_peaks(frame, w=0.5).set_index("peak_of")
+    assert list(peaks.index) == ["q_suc", "q_rob", "s_w"]
+    # success: the centre (1.0 on both seeds); q_rob: the first corner (0.8)
+    assert (peaks.loc["q_suc", "l6"], peaks.loc["q_suc", "kappa"]) == (0.045, 15.0)
+    assert peaks.loc["q_suc", "q_suc"] == 1.0 and peaks.loc["q_suc", "n_bounds"] == 0
+    assert (peaks.loc["q_rob", "l6"], peaks.loc["q_rob", "kappa"]) == (0.03, 0.0)
+    # S_0.5: centre 0.6, corners (0.75 + 0.8) / 2 = 0.775, edges (0.875 + 0.5) / 2
+    assert peaks.loc["s_w", "q_rob"] == pytest.approx(0.8)
+    assert list(analysis.landscape_peaks(frame)["peak_of"]) == ["q_suc", "q_rob"]
     with pytest.raises(ValueError, match="w must lie"):
         analysis.landscape_means(frame, w=2.0)
