@@ -643,6 +643,26 @@ def load_table1_runs(
     return {k: dict(sorted(v.items())) for k, v in out.items()}
 
 
+def _bounds_hit(
+    design: Sequence[float], params: Sequence[dict[str, Any]], tol: float
+) -> list[str]:
+    """The coordinates of ``design`` within ``tol`` (a fraction of the range) of a
+    bound of the recorded box, as ``"name=low"`` / ``"name=high"``."""
+    hit = []
+    for v, p in zip(design, params, strict=True):
+        lo, hi = float(p["low"]), float(p["high"])
+        if v <= lo + tol * (hi - lo):
+            hit.append(f"{p['name']}=low")
+        elif v >= hi - tol * (hi - lo):
+            hit.append(f"{p['name']}=high")
+    return hit
+
+
+#: A landscape grid's outer values are the bounds themselves (``np.linspace``): only
+#: float noise is tolerated.
+_GRID_BOUND_TOL = 1e-9
+
+
 def final_designs(
     root: Roots,
     *,
@@ -701,14 +721,7 @@ def final_designs(
                         f"{env}/{row} seed {seed}: d_i* has {len(d)} coordinates, "
                         f"the design space its result records {len(params)}"
                     )
-                hit = []
-                for v, p in zip(d, params, strict=True):
-                    lo, hi = float(p["low"]), float(p["high"])
-                    tol = bound_tol * (hi - lo)
-                    if v <= lo + tol:
-                        hit.append(f"{p['name']}=low")
-                    elif v >= hi - tol:
-                        hit.append(f"{p['name']}=high")
+                hit = _bounds_hit(d, params, bound_tol)
                 out.append(
                     dict(
                         env=env,
@@ -779,11 +792,7 @@ def landscape(
             names += [n for n in pnames if n not in names]
             for rec in data.get("designs", []):
                 d = [float(v) for v in rec["design"]]
-                hits = 0
-                for v, p in zip(d, params, strict=True):
-                    lo, hi = float(p["low"]), float(p["high"])
-                    tol = 1e-9 * max(1.0, hi - lo)
-                    hits += bool(v <= lo + tol or v >= hi - tol)
+                hits = len(_bounds_hit(d, params, _GRID_BOUND_TOL))
                 suc = [float(x) for x in rec["successes"]]
                 rob = [float(x) for x in rec["robustness"]]
                 out.append(
@@ -815,10 +824,7 @@ def landscape(
     return frame.drop(columns="_env").reset_index(drop=True)
 
 
-#: The per-seed statistics of :func:`landscape_seeds` that :func:`landscape_effects`
-#: tests: boundary minus interior, for success and q_rob (``d_suc``, ``d_rob``), the
-#: rank correlation of q_rob and success (``rho``), and the boundary split into
-#: corners and edges.
+#: The columns of a :func:`landscape` frame that are not design coordinates.
 _LANDSCAPE_META = (
     "env",
     "variant",
@@ -832,6 +838,10 @@ _LANDSCAPE_META = (
     "n_bounds",
     "on_boundary",
 )
+#: The per-seed statistics of :func:`landscape_seeds` that :func:`landscape_effects`
+#: tests: boundary minus interior, for success and q_rob (``d_suc``, ``d_rob``), the
+#: rank correlation of q_rob and success (``rho``), and the boundary split into
+#: corners and edges.
 LANDSCAPE_STATISTICS: tuple[str, ...] = (
     "d_suc",
     "d_rob",

@@ -32,7 +32,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 from codesign._io import atomic_write_json, git_revision, package_versions
-from codesign.experiments.config import DESIGN_ROWS, short_name
+from codesign.experiments.config import (
+    DESIGN_ROWS,
+    LANDSCAPE_MAX_DESIGNS,
+    short_name,
+)
 
 __all__ = [
     "LANDSCAPE_SEED_OFFSET",
@@ -841,8 +845,6 @@ def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
     import itertools
 
     import numpy as np
-
-    from codesign.experiments.config import LANDSCAPE_MAX_DESIGNS
 
     if isinstance(points, bool) or not isinstance(points, int) or points < 2:
         raise ValueError(f"points must be an integer >= 2, got {points!r}")
