@@ -236,6 +236,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "rows": args.rows,
         "sigmas": args.sigmas,
         "rollouts": args.rollouts,
+        "stream": args.stream,
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -401,6 +402,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--rollouts",
         type=int,
         help="landscape: test rollouts per design (default: the preset's, paper 32)",
+    )
+    p.add_argument(
+        "--stream",
+        type=int,
+        help="landscape: the rollouts' seed stream (default 0); another stream "
+        "measures the same grid on independent rollouts",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")

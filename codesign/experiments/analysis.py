@@ -96,6 +96,7 @@ __all__ = [
     "final_designs",
     "landscape",
     "landscape_coordinates",
+    "landscape_cross",
     "landscape_effects",
     "landscape_means",
     "landscape_peaks",
@@ -108,6 +109,7 @@ __all__ = [
     "q_s5",
     "retest_seeds",
     "run_metrics",
+    "seed_test",
     "table1",
     "table1_seeds",
     "time_to_target",
@@ -751,9 +753,9 @@ def landscape(
 ) -> pd.DataFrame:
     """Per-design test success and q_rob of the ``landscape`` units.
 
-    One record per (env, variant, σ_ε, seed, design) of
+    One record per (env, variant, σ_ε, stream, seed, design) of
     :class:`~codesign.experiments.units.LandscapeUnit` files
-    (``landscape/<Env>/<variant>[-sigma<σ>]/seed<k>.json``); a partial unit
+    (``landscape/<Env>/<variant>[-sigma<σ>][-stream<k>]/seed<k>.json``); a partial unit
     contributes the designs it has, marked ``complete=False``.
 
     Args:
@@ -763,7 +765,8 @@ def landscape(
 
     Returns:
         Columns ``env``, ``variant``, ``sigma`` (σ_ε of the rollouts),
-        ``default_sigma`` (the env's default σ_ε: the unit set none), ``seed``,
+        ``default_sigma`` (the env's default σ_ε: the unit set none), ``stream``
+        (the rollouts' seed stream, 0 unless the unit set one), ``seed``,
         ``complete``, ``n`` (rollouts of the design), the design's coordinates
         (the design space's parameter names; the union over envs, NaN where an env
         lacks one), ``q_suc``, ``q_rob`` (means
@@ -801,6 +804,7 @@ def landscape(
                         variant=variant,
                         sigma=math.nan if sigma is None else float(sigma),
                         default_sigma="sigma" not in unit,
+                        stream=int(unit.get("stream", 0)),
                         seed=seed,
                         complete=bool(data.get("complete")),
                         n=len(suc),
@@ -811,16 +815,25 @@ def landscape(
                         on_boundary=hits > 0,
                     )
                 )
-    cols = ["env", "variant", "sigma", "default_sigma", "seed", "complete", "n", *names]
+    cols = ["env", "variant", "sigma", "default_sigma", "stream", "seed", "complete"]
+    cols += ["n", *names]
     frame = pd.DataFrame(
         out, columns=[*cols, "q_suc", "q_rob", "n_bounds", "on_boundary"]
     )
     if frame.empty:  # typed columns: a boolean mask of no rows still selects rows
         return frame.astype(
-            {"complete": bool, "on_boundary": bool, "default_sigma": bool, "seed": int}
+            {
+                "complete": bool,
+                "on_boundary": bool,
+                "default_sigma": bool,
+                "stream": int,
+                "seed": int,
+            }
         )
     frame["_env"] = frame["env"].map(_env_key)
-    frame = frame.sort_values(["_env", "variant", "sigma", "seed"], kind="stable")
+    frame = frame.sort_values(
+        ["_env", "variant", "sigma", "stream", "seed"], kind="stable"
+    )
     return frame.drop(columns="_env").reset_index(drop=True)
 
 
@@ -830,6 +843,7 @@ _LANDSCAPE_META = (
     "variant",
     "sigma",
     "default_sigma",
+    "stream",
     "seed",
     "complete",
     "n",
@@ -853,8 +867,8 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
 )
 
 
-#: A landscape's cell: one policy variant of one env at one σ_ε.
-_LANDSCAPE_CELL = ["env", "variant", "sigma"]
+#: A landscape's cell: one policy variant of one env at one σ_ε on one seed stream.
+_LANDSCAPE_CELL = ["env", "variant", "sigma", "stream"]
 
 
 def landscape_coordinates(frame: pd.DataFrame) -> list[str]:
@@ -876,8 +890,8 @@ def landscape_means(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, the design's coordinates,
-        ``n_bounds``,
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, the design's
+        coordinates, ``n_bounds``,
         ``on_boundary``, ``n_seeds``, ``q_suc``, ``q_rob`` (means over seeds), their
         standard deviations over seeds ``q_suc_std``, ``q_rob_std``, and ``s_w``
         (with ``w``). In grid order.
@@ -889,7 +903,7 @@ def landscape_means(
         raise ValueError(f"w must lie in [0, 1], got {w!r}")
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     out = []
-    for (env, variant, sigma), g in here.groupby(_LANDSCAPE_CELL, sort=False):
+    for (env, variant, sigma, stream), g in here.groupby(_LANDSCAPE_CELL, sort=False):
         coords = landscape_coordinates(g)
         by = g.groupby(coords, sort=False)
         m = by.agg(
@@ -903,27 +917,29 @@ def landscape_means(
         ).reset_index()
         if w is not None:
             m["s_w"] = float(w) * m["q_suc"] + (1.0 - float(w)) * m["q_rob"]
+        m.insert(0, "stream", stream)
         m.insert(0, "sigma", sigma)
         m.insert(0, "variant", variant)
         m.insert(0, "env", env)
         out.append(m)
     if not out:
-        cols = ["env", "variant", "sigma", "n_bounds", "on_boundary", "n_seeds"]
-        cols += ["q_suc"]
+        cols = ["env", "variant", "sigma", "stream", "n_bounds", "on_boundary"]
+        cols += ["n_seeds", "q_suc"]
         return pd.DataFrame(columns=[*cols, "q_rob", "q_suc_std", "q_rob_std"])
     return pd.concat(out, ignore_index=True)
 
 
 def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFrame:
     """Where each quantity of the mean landscape peaks: one record per (env, variant,
-    σ_ε, quantity) for ``q_suc``, ``q_rob`` and (with ``w``) ``s_w``.
+    σ_ε, stream, quantity) for ``q_suc``, ``q_rob`` and (with ``w``) ``s_w``.
 
     Args:
         frame: A :func:`landscape` frame (complete units only are read).
         w: Weight of success in S_w (in [0, 1]); ``None``: no S_w peak.
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, ``peak_of``, the peak design's
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``peak_of``, the peak
+        design's
         coordinates, its mean ``q_suc`` and ``q_rob`` and its ``n_bounds``. Of tied
         designs the first in grid order.
     """
@@ -931,7 +947,7 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
     quantities = ("q_suc", "q_rob") if w is None else ("q_suc", "q_rob", "s_w")
     names = landscape_coordinates(frame)
     out = []
-    for (env, variant, sigma), g in means.groupby(_LANDSCAPE_CELL, sort=False):
+    for (env, variant, sigma, stream), g in means.groupby(_LANDSCAPE_CELL, sort=False):
         coords = [c for c in names if c in g and g[c].notna().any()]
         for q in quantities:
             best = g.loc[g[q].idxmax()]
@@ -940,6 +956,7 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
                     env=env,
                     variant=variant,
                     sigma=sigma,
+                    stream=stream,
                     peak_of=q,
                     **{c: float(best[c]) for c in coords},
                     q_suc=float(best["q_suc"]),
@@ -953,7 +970,7 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
 def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:
     """Per seed, what a landscape says about the box's boundary and about q_rob.
 
-    For each (env, variant, σ_ε, seed) of a :func:`landscape` frame, over its
+    For each (env, variant, σ_ε, stream, seed) of a :func:`landscape` frame, over its
     designs' means q_suc(d) and q_rob(d):
 
     * ``d_suc`` / ``d_rob``: mean over the designs on the boundary (``on_boundary``)
@@ -969,17 +986,17 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, ``seed``, ``n_designs``,
-        ``n_boundary``,
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``seed``,
+        ``n_designs``, ``n_boundary``,
         ``q_suc``, ``q_rob`` (means over every design), then
         :data:`LANDSCAPE_STATISTICS`.
     """
-    cols = ["env", "variant", "sigma", "seed", "n_designs", "n_boundary", "q_suc"]
-    cols += ["q_rob"]
+    cols = ["env", "variant", "sigma", "stream", "seed", "n_designs", "n_boundary"]
+    cols += ["q_suc", "q_rob"]
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     coords = landscape_coordinates(frame)
     out = []
-    for (env, variant, sigma, seed), g in here.groupby(
+    for (env, variant, sigma, stream, seed), g in here.groupby(
         [*_LANDSCAPE_CELL, "seed"], sort=False
     ):
         dims = int(g[coords].notna().any().sum())  # this env's coordinates
@@ -990,6 +1007,7 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
             env=env,
             variant=variant,
             sigma=sigma,
+            stream=int(stream),
             seed=int(seed),
             n_designs=len(g),
             n_boundary=int(g["on_boundary"].sum()),
@@ -1030,33 +1048,105 @@ def landscape_effects(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Per (env, variant, σ_ε, statistic of :data:`LANDSCAPE_STATISTICS`): ``n`` (seeds
-        with a finite value; a seed whose success is constant over the grid has no
-        ``rho``), ``mean`` (``diff``'s mean), ``std``, ``t``, ``p``.
+        Per (env, variant, σ_ε, stream, statistic of :data:`LANDSCAPE_STATISTICS`):
+        ``n`` (seeds with a finite value; a seed whose success is constant over the
+        grid has no ``rho``), ``mean`` (``diff``'s mean), ``std``, ``t``, ``p``.
     """
     per_seed = landscape_seeds(frame, complete_only=complete_only)
     if seeds is not None:
         per_seed = per_seed[per_seed["seed"].isin(_seed_set(seeds))]
     out = []
-    for (env, variant, sigma), g in per_seed.groupby(_LANDSCAPE_CELL, sort=False):
+    for (env, variant, sigma, stream), g in per_seed.groupby(
+        _LANDSCAPE_CELL, sort=False
+    ):
         for name in LANDSCAPE_STATISTICS:
-            v = g[name].to_numpy(float)
-            r = _paired(v[np.isfinite(v)])
             out.append(
                 dict(
                     env=env,
                     variant=variant,
                     sigma=sigma,
+                    stream=stream,
                     statistic=name,
-                    n=int(r["n"]),
-                    mean=r["diff"],
-                    std=r["diff_std"],
-                    t=r["t"],
-                    p=r["p"],
+                    **seed_test(g[name]),
                 )
             )
-    cols = ["env", "variant", "sigma", "statistic", "n", "mean", "std", "t", "p"]
+    cols = ["env", "variant", "sigma", "stream", "statistic", "n", "mean", "std"]
+    cols += ["t", "p"]
     return pd.DataFrame(out, columns=cols)
+
+
+def _one_landscape(frame: pd.DataFrame, name: str) -> None:
+    """Refuse a frame holding two landscapes of one env (they would be paired)."""
+    if frame.empty:
+        return
+    cells = frame.groupby("env", sort=False)[_LANDSCAPE_CELL[1:]].nunique()
+    many = cells[(cells > 1).any(axis=1)]
+    if len(many):
+        raise ValueError(
+            f"{name} must hold one landscape (variant, sigma, stream) per env; "
+            f"{list(many.index)} have several: select one first"
+        )
+
+
+def landscape_cross(
+    rob: pd.DataFrame, suc: pd.DataFrame, *, complete_only: bool = True
+) -> pd.DataFrame:
+    """Per seed, Spearman's ρ of one landscape's q_rob and another's success.
+
+    ``rob`` and ``suc`` are :func:`landscape` frames of the same grid, one landscape
+    per env each: say the training σ_ε's and a stronger one (does the q_rob that
+    S_w reads predict success under strong disturbance?), or two seed streams at
+    one σ_ε (q_rob and success measured on disjoint rollouts). For each (env, seed)
+    both hold, the rank correlation over the designs both have of ``rob``'s q_rob(d)
+    and ``suc``'s q_suc(d) (average ranks for ties; NaN with fewer than three
+    designs or either constant). Given one frame twice it is
+    :func:`landscape_seeds`' ``rho``.
+
+    Args:
+        rob: The landscape whose q_rob is read.
+        suc: The landscape whose success is read.
+        complete_only: Leave out partial units (default).
+
+    Returns:
+        Columns ``env``, ``seed``, ``n_designs`` (designs in both), ``rho``.
+
+    Raises:
+        ValueError: A frame holds more than one landscape (variant, σ_ε, stream) of
+            an env.
+    """
+    _one_landscape(rob, "rob")
+    _one_landscape(suc, "suc")
+    a = rob[rob["complete"]] if complete_only and not rob.empty else rob
+    b = suc[suc["complete"]] if complete_only and not suc.empty else suc
+    out = []
+    for (env, seed), ga in a.groupby(["env", "seed"], sort=False):
+        gb = b[(b["env"] == env) & (b["seed"] == seed)]
+        if gb.empty:
+            continue
+        coords = landscape_coordinates(ga)
+        pair = ga[[*coords, "q_rob"]].merge(
+            gb[[*coords, "q_suc"]], on=coords, how="inner"
+        )
+        x, y = pair["q_rob"].to_numpy(float), pair["q_suc"].to_numpy(float)
+        ok = len(pair) > 2 and np.ptp(x) > 0 and np.ptp(y) > 0
+        out.append(
+            dict(
+                env=env,
+                seed=int(seed),
+                n_designs=len(pair),
+                rho=float(stats.spearmanr(x, y).statistic) if ok else math.nan,
+            )
+        )
+    return pd.DataFrame(out, columns=["env", "seed", "n_designs", "rho"])
+
+
+def seed_test(values: Iterable[float]) -> dict[str, float]:
+    """A two-sided one-sample t-test against 0 of one value per seed (NaN left
+    out): ``n``, ``mean``, ``std`` (over seeds), ``t``, ``p`` (NaN with fewer than
+    two values or all equal). The test :func:`landscape_effects` makes."""
+    v = np.asarray(list(values), dtype=float)
+    r = _paired(v[np.isfinite(v)])
+    return dict(n=int(r["n"]), mean=r["diff"], std=r["diff_std"], t=r["t"], p=r["p"])
 
 
 def retest_seeds(root: Roots, *, envs: Iterable[str] | None = None) -> pd.DataFrame:

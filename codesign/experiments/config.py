@@ -410,6 +410,9 @@ class LandscapeSettings:
         sigmas: σ_ε of the rollouts, per env id: one landscape per value; an env
             not listed has one at its default σ_ε (the training σ_ε of the ``pert1``
             variants).
+        stream: The rollouts' seed stream (``>= 0``; see
+            :class:`~codesign.experiments.units.LandscapeUnit`): 0 by default, another
+            value for rollouts independent of stream 0's.
     """
 
     grid: dict[str, int] = field(default_factory=lambda: dict(LANDSCAPE_GRID))
@@ -417,8 +420,12 @@ class LandscapeSettings:
         default_factory=lambda: dict.fromkeys(LANDSCAPE_GRID, 32)
     )
     sigmas: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    stream: int = 0
 
     def __post_init__(self) -> None:
+        k = self.stream
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"landscape.stream must be an integer >= 0, got {k!r}")
         for name in ("grid", "rollouts"):
             mapping = dict(getattr(self, name))
             object.__setattr__(self, name, mapping)
@@ -725,6 +732,7 @@ def experiment_config(
     rows: tuple[str, ...] | list[str] | None = None,
     sigmas: tuple[float, ...] | list[float] | None = None,
     rollouts: int | None = None,
+    stream: int | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -745,6 +753,7 @@ def experiment_config(
             (``landscape``; by default one at the env's σ_ε); other kinds take none.
         rollouts: ``landscape`` only: test rollouts per design for every env
             instead of the preset's.
+        stream: ``landscape`` only: the rollouts' seed stream instead of 0.
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -811,6 +820,10 @@ def experiment_config(
         landscape = dataclasses.replace(
             landscape, rollouts=dict.fromkeys(env_ids, rollouts)
         )
+    if stream is not None:
+        if kind != "landscape":
+            raise ValueError(f"stream applies to kind landscape, not {kind!r}")
+        landscape = dataclasses.replace(landscape, stream=stream)
     return ExperimentConfig(
         kind=kind,
         preset=preset,

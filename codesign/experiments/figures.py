@@ -550,7 +550,8 @@ def plot_landscape(
 
     Args:
         source: A :func:`~codesign.experiments.analysis.landscape` frame of one env,
-            one variant and one σ_ε (complete units only are drawn).
+            one variant, one σ_ε and one seed stream (complete units only are
+            drawn).
         path: The PNG to write (a PDF is written beside it).
         x, y: Design coordinates on the axes (default: the first two).
         w: Add the S_w panel with this weight of success (in [0, 1]).
@@ -559,7 +560,8 @@ def plot_landscape(
             design marked many times is one ring).
 
     Raises:
-        ValueError: The frame holds several envs, variants or σ_ε, ``x`` / ``y`` is
+        ValueError: The frame holds several envs, variants, σ_ε or streams, ``x`` /
+            ``y`` is
             not a coordinate, or ``w`` is outside [0, 1].
     """
     if w is not None and not 0.0 <= float(w) <= 1.0:
@@ -569,7 +571,7 @@ def plot_landscape(
         fig, axes = _subplots(1, 1, (6, 2.5))
         _no_data(axes[0][0], "no complete landscape")
         return _save(fig, path)
-    for col in ("env", "variant", "sigma"):
+    for col in ("env", "variant", "sigma", "stream"):
         found = sorted(set(here[col].round(6) if col == "sigma" else here[col]))
         if len(found) != 1:
             raise ValueError(f"plot_landscape draws one {col} at a time, got {found}")

@@ -237,6 +237,7 @@ def plan_experiment(
     rows: list[str] | tuple[str, ...] | None = None,
     sigmas: list[float] | tuple[float, ...] | None = None,
     rollouts: int | None = None,
+    stream: int | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -244,7 +245,7 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows, sigmas, rollouts: See
+        preset, envs, seeds, variants, rows, sigmas, rollouts, stream: See
             :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
@@ -261,7 +262,8 @@ def plan_experiment(
         training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
-        if any(a is not None for a in (envs, seeds, variants, rows, sigmas, rollouts)):
+        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream)
+        if any(a is not None for a in picked):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
     else:
@@ -274,6 +276,7 @@ def plan_experiment(
             rows=rows,
             sigmas=sigmas,
             rollouts=rollouts,
+            stream=stream,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -312,6 +315,7 @@ def plan_experiment(
                             train_key=tkey,
                             train_frames=train[tkey].ppo.total_frames,
                             sigma=sigma,
+                            stream=config.landscape.stream,
                         )
                         for sigma in config.landscape.sigmas_of(env_id)
                     ]
@@ -505,6 +509,7 @@ def run_experiment(
     rows: list[str] | tuple[str, ...] | None = None,
     sigmas: list[float] | tuple[float, ...] | None = None,
     rollouts: int | None = None,
+    stream: int | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -517,7 +522,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas, rollouts: Narrow the preset's selections
+        envs, seeds, variants, rows, sigmas, rollouts, stream: Narrow the preset's
+            selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
@@ -551,6 +557,7 @@ def run_experiment(
         rows=rows,
         sigmas=sigmas,
         rollouts=rollouts,
+        stream=stream,
     )
     config = plan.config
     root_path = Path(root).resolve()

@@ -40,6 +40,7 @@ from codesign.experiments.config import (
 
 __all__ = [
     "LANDSCAPE_SEED_OFFSET",
+    "LANDSCAPE_STREAM_STRIDE",
     "RETEST_SEED_OFFSET",
     "DesignUnit",
     "LandscapeUnit",
@@ -822,6 +823,11 @@ class StressUnit(RetestUnit):
 
 # -- design landscapes ------------------------------------------------------------
 LANDSCAPE_SEED_OFFSET = 2_000_000
+#: The seed-stream stride of the landscapes: stream ``k > 0`` rolls out on
+#: ``seed + LANDSCAPE_SEED_OFFSET + k * LANDSCAPE_STREAM_STRIDE``, clear of the
+#: training seeds, the retests' and stream 0's (all below 3,000,000 for seeds below
+#: 1,000,000).
+LANDSCAPE_STREAM_STRIDE = 10_000_000
 LANDSCAPE_PROTOCOL = (
     "PolicyEvaluator.test_results(d, n) for every d of the grid: tasks stratified over "
     "H, the same seeded disturbance sequences for every design, the env's default σ_ε, "
@@ -871,7 +877,11 @@ class LandscapeUnit(Unit):
     theirs, not the rollouts'. σ_ε is the env's default (the training σ_ε of the
     ``pert1`` variants) unless ``sigma`` is given: then the file is
     ``landscape/<Env>/<variant>-sigma<σ:.2f>/seed<k>.json`` and the rollouts are the
-    default's with the disturbance scaled. Actions are deterministic, q_rob is
+    default's with the disturbance scaled. ``stream`` ``k > 0`` draws other rollouts
+    (tasks, initial states, disturbances) on the seed stream ``seed +
+    LANDSCAPE_SEED_OFFSET + k * LANDSCAPE_STREAM_STRIDE``, still common to every
+    design, so two streams of the same grid are independent measurements of it; the
+    file gains ``-stream<k>``. Actions are deterministic, q_rob is
     computed per rollout. The file is written after every design; a rerun tests only
     the designs missing.
 
@@ -885,6 +895,8 @@ class LandscapeUnit(Unit):
         train_frames: That unit's frame budget (a policy trained further makes this
             map stale, which :meth:`state` reports).
         sigma: σ_ε of the rollouts (``>= 0``); ``None``: the env's default.
+        stream: The rollouts' seed stream (``>= 0``; 0, the default, is the one
+            every landscape had before streams existed).
     """
 
     env_id: str
@@ -895,6 +907,7 @@ class LandscapeUnit(Unit):
     train_key: str
     train_frames: int
     sigma: float | None = field(default=None, kw_only=True)
+    stream: int = field(default=0, kw_only=True)
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -909,15 +922,23 @@ class LandscapeUnit(Unit):
             if not (math.isfinite(s) and s >= 0):
                 raise ValueError(f"sigma must be finite and >= 0, got {s!r}")
             object.__setattr__(self, "sigma", float(s))
+        k = self.stream
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise ValueError(f"stream must be an integer >= 0, got {k!r}")
+
+    @property
+    def evaluator_seed(self) -> int:
+        """The seed of the rollouts' stream."""
+        return self.seed + LANDSCAPE_SEED_OFFSET + self.stream * LANDSCAPE_STREAM_STRIDE
 
     @property
     def key(self) -> str:  # type: ignore[override]
         env = short_name(self.env_id)
-        cell = (
-            self.variant
-            if self.sigma is None
-            else f"{self.variant}-sigma{self.sigma:.2f}"
-        )
+        cell = self.variant
+        if self.sigma is not None:
+            cell += f"-sigma{self.sigma:.2f}"
+        if self.stream:
+            cell += f"-stream{self.stream}"
         return f"landscape/{env}/{cell}/seed{self.seed}"
 
     @property
@@ -937,7 +958,7 @@ class LandscapeUnit(Unit):
                 "seed": self.seed,
                 "grid": self.grid,
                 "n": self.n,
-                "evaluator_seed": self.seed + LANDSCAPE_SEED_OFFSET,
+                "evaluator_seed": self.evaluator_seed,
                 "policy": f"{self.train_key}/policy.pt",
                 "policy_total_frames": self.train_frames,
                 "protocol": LANDSCAPE_PROTOCOL,
@@ -947,6 +968,7 @@ class LandscapeUnit(Unit):
                     if self.sigma is None
                     else {"sigma": self.sigma, "protocol": LANDSCAPE_SIGMA_PROTOCOL}
                 ),
+                **({"stream": self.stream} if self.stream else {}),
             }
         )
 
@@ -973,7 +995,7 @@ class LandscapeUnit(Unit):
             self.env_id,
             n_rollouts=1,
             sigma=self.sigma,
-            seed=self.seed + LANDSCAPE_SEED_OFFSET,
+            seed=self.evaluator_seed,
             deterministic=True,
             robustness=True,
         )

@@ -187,12 +187,14 @@ def write_landscape(
     parameters: Sequence[dict[str, Any]] = SCOOP_PARAMETERS,
     complete: bool = True,
     sigma: float | None = None,
+    stream: int = 0,
 ) -> Path:
-    """A ``landscape/<env>/<variant>[-sigma<σ>]/seed<k>.json`` as
+    """A ``landscape/<env>/<variant>[-sigma<σ>][-stream<k>]/seed<k>.json`` as
     :class:`~codesign.experiments.units.LandscapeUnit` writes it: per design its
     coordinates and per-rollout successes and q_rob (``sigma``: a unit that set its
-    σ_ε; ``None``: the env's default, recorded as 0.1)."""
+    σ_ε; ``None``: the env's default, recorded as 0.1; ``stream``: its seed stream)."""
     cell = variant if sigma is None else f"{variant}-sigma{sigma:.2f}"
+    cell += f"-stream{stream}" if stream else ""
     path = root / "landscape" / env / cell / f"seed{seed}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     recs = [
@@ -208,6 +210,8 @@ def write_landscape(
     unit: dict[str, Any] = {"kind": "landscape", "seed": seed, "variant": variant}
     if sigma is not None:
         unit["sigma"] = sigma
+    if stream:
+        unit["stream"] = stream
     data = dict(
         unit=unit,
         complete=complete,

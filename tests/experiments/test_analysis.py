@@ -863,3 +863,55 @@ def test_landscape_statistics_by_hand(tmp_path: Path) -> None:
     assert list(analysis.landscape_peaks(frame)["peak_of"]) == ["q_suc", "q_rob"]
     with pytest.raises(ValueError, match="w must lie"):
         analysis.landscape_means(frame, w=2.0)
+
+
+def test_landscape_cross_by_hand(tmp_path: Path) -> None:
+    ones, half, three = [True] * 4, [True, True, False, False], [True] * 3 + [False]
+    # The default landscape: q_rob 0.2 inside, 0.5 on edges, 0.8 at corners, success
+    # the reverse (1.0 / 0.75 / 0.5); seed 1 like seed 0.
+    for seed in (0, 1):
+        write_landscape(
+            tmp_path, seed, _scoop_grid3((ones, 0.2), (half, 0.8), (three, 0.5))
+        )
+    # Stream 1 at sigma 0.6: success rises outward (0.5 / 0.75 / 1.0), q_rob flat.
+    # Seed 0 has every design, seed 1 only the first four, seed 2 has no partner.
+    strong = _scoop_grid3((half, 0.4), (ones, 0.4), (three, 0.4))
+    write_landscape(tmp_path, 0, strong, sigma=0.6, stream=1)
+    write_landscape(tmp_path, 1, strong[:4], sigma=0.6, stream=1)
+    write_landscape(tmp_path, 2, strong, sigma=0.6, stream=1)
+    frame = analysis.landscape(tmp_path)
+    assert frame.groupby("stream").size().to_dict() == {0: 18, 1: 22}
+    base = frame[frame["stream"] == 0]
+    other = frame[frame["stream"] == 1]
+    cross = analysis.landscape_cross(base, other).set_index("seed")
+    assert list(cross.index) == [0, 1]  # seed 2 is in one frame only
+    assert cross.loc[0, "n_designs"] == 9
+    assert cross.loc[0, "rho"] == pytest.approx(1.0)  # the same ranks, ties included
+    # Seed 1's four shared designs, in grid order (0.03, 0), (0.03, 15), (0.03, 30),
+    # (0.045, 0): corner, edge, corner, edge; q_rob 0.8 0.5 0.8 0.5 and success
+    # 1.0 0.75 1.0 0.75, again the same ranks.
+    assert cross.loc[1, "n_designs"] == 4 and cross.loc[1, "rho"] == pytest.approx(1.0)
+    # One frame twice: landscape_seeds' rho.
+    same = analysis.landscape_cross(base, base).set_index("seed")
+    seeds = analysis.landscape_seeds(base).set_index("seed")
+    assert same["rho"].tolist() == pytest.approx(seeds["rho"].tolist())
+    assert same.loc[0, "rho"] == pytest.approx(-1.0)
+    # Flat q_rob: no correlation.
+    assert math.isnan(analysis.landscape_cross(other, base).loc[0, "rho"])
+    # Two landscapes of one env in a frame would be paired wrongly: refused.
+    with pytest.raises(ValueError, match="one landscape"):
+        analysis.landscape_cross(frame, base)
+    # The stream is a cell of its own in the effects.
+    eff = analysis.landscape_effects(frame)
+    assert sorted(set(zip(eff["sigma"], eff["stream"], strict=True))) == [
+        (0.1, 0),
+        (0.6, 1),
+    ]
+    # The seed test: scipy's one-sample t against 0, NaN left out.
+    got = analysis.seed_test([0.5, -0.25, 1.0, math.nan])
+    ref = stats.ttest_1samp([0.5, -0.25, 1.0], 0.0)
+    assert got["n"] == 3 and got["mean"] == pytest.approx(1.25 / 3)
+    assert got["t"] == pytest.approx(ref.statistic)
+    assert got["p"] == pytest.approx(ref.pvalue)
+    assert got["std"] == pytest.approx(np.std([0.5, -0.25, 1.0], ddof=1))
+    assert math.isnan(analysis.seed_test([0.3])["p"])

@@ -29,6 +29,7 @@ from codesign.envs import env_class
 from codesign.experiments import analysis, run_experiment
 from codesign.experiments.units import (
     LANDSCAPE_SEED_OFFSET,
+    LANDSCAPE_STREAM_STRIDE,
     RETEST_SEED_OFFSET,
     LandscapeUnit,
     RetestUnit,
@@ -389,7 +390,24 @@ def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> 
         assert d["successes"] == [r.success for r in runs]
     ev9.close()
     assert unit.state(copy) == "complete"  # the default's file is untouched
-    for bad in ({"grid": 1}, {"n": 0}, {"grid": True}):
+    # Another seed stream: its own file, independent rollouts (the evaluator's on
+    # the stream's seed), still common to every design.
+    other_stream = LandscapeUnit(**{**unit.__dict__, "stream": 1})
+    assert other_stream.run(copy) is True
+    assert other_stream.path(copy).parent.name == "rob1-pert1-stream1"
+    st = json.loads(other_stream.path(copy).read_text())
+    seed1 = LANDSCAPE_SEED_OFFSET + LANDSCAPE_STREAM_STRIDE
+    assert st["unit"]["stream"] == 1 and st["unit"]["evaluator_seed"] == seed1
+    assert "stream" not in data["unit"]
+    ev1 = PolicyEvaluator(policy, seed=seed1)
+    for d in st["designs"]:
+        runs = ev1.test_results(d["design"], n=2)
+        assert d["robustness"] == [r.robustness for r in runs]
+    ev1.close()
+    assert [d["robustness"] for d in st["designs"]] != [
+        d["robustness"] for d in data["designs"]
+    ]
+    for bad in ({"grid": 1}, {"n": 0}, {"grid": True}, {"stream": -1}):
         with pytest.raises(ValueError):
             LandscapeUnit(**{**unit.__dict__, **bad})
     with pytest.raises(ValueError, match="points must be"):

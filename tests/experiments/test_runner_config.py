@@ -335,6 +335,25 @@ def test_landscape_plan_and_settings() -> None:
     )
     with pytest.raises(ValueError, match="rollouts applies to kind landscape"):
         experiment_config("table1", rollouts=16)
+    # --stream: the same grid on another seed stream, a file of its own.
+    s1 = plan_experiment(
+        "landscape",
+        "paper",
+        envs=["Scoop"],
+        seeds=[3],
+        variants=["rob1-pert1"],
+        sigmas=[0.6],
+        rollouts=16,
+        stream=1,
+    ).units[-1]
+    assert isinstance(s1, LandscapeUnit) and s1.stream == 1
+    assert s1.key == "landscape/Scoop/rob1-pert1-sigma0.60-stream1/seed3"
+    assert s1.describe()["evaluator_seed"] == 3 + 2_000_000 + 10_000_000
+    assert "stream" not in maps[0].describe()
+    with pytest.raises(ValueError, match="stream applies to kind landscape"):
+        experiment_config("table1", stream=1)
+    with pytest.raises(ValueError, match=r"landscape\.stream"):
+        LandscapeSettings(stream=-1)
     with pytest.raises(ValueError, match="sigma must be finite"):
         LandscapeUnit(**{**maps[0].__dict__, "sigma": -1.0})
     with pytest.raises(ValueError, match="must be >= 2"):
