@@ -49,6 +49,7 @@ __all__ = [
     "plot_fig7",
     "plot_final_designs",
     "plot_landscape",
+    "plot_landscape_cross",
     "plot_stress",
     "plot_table1",
     "table1_display",
@@ -659,6 +660,60 @@ def plot_landscape(
         "seeds" + ("" if len(coords) <= len(axes_of) else " and the other coordinates"),
         fontsize=9,
     )
+    return _save(fig, path)
+
+
+def plot_landscape_cross(
+    panels: dict[str, tuple[pd.DataFrame, pd.DataFrame]], path: str | Path
+) -> Path:
+    """One landscape's q_rob against another's success, design by design.
+
+    One panel per entry of ``panels`` (title → ``(rob, suc)``, two
+    :func:`~codesign.experiments.analysis.landscape` frames of one env's grid, one
+    landscape each): a point per design at (mean q_rob over ``rob``'s seeds, mean
+    success over ``suc``'s), boundary designs hollow, and in the title the per-seed
+    Spearman ρ (:func:`~codesign.experiments.analysis.landscape_cross`) as mean ±
+    std over seeds.
+
+    Raises:
+        ValueError: ``panels`` is empty, or a frame holds several landscapes of an env.
+    """
+    if not panels:
+        raise ValueError("panels is empty: give at least one (rob, suc) pair")
+    n = len(panels)
+    fig, axes = _subplots(1, n, (4.0 * n, 3.6))
+    for ax, (title, (rob, suc)) in zip(axes[0], panels.items(), strict=True):
+        rho = analysis.landscape_cross(rob, suc)["rho"].dropna()
+        a = analysis.landscape_means(rob)
+        b = analysis.landscape_means(suc)
+        if a.empty or b.empty or rho.empty:
+            _no_data(ax, "no complete pair of landscapes")
+            ax.set_title(title, fontsize=9)
+            continue
+        coords = analysis.landscape_coordinates(rob)
+        pair = a[[*coords, "q_rob", "on_boundary"]].merge(
+            b[[*coords, "q_suc"]], on=coords
+        )
+        inside = pair[~pair["on_boundary"]]
+        edge = pair[pair["on_boundary"]]
+        ax.scatter(inside["q_rob"], inside["q_suc"], s=18, color="C0", label="inside")
+        ax.scatter(
+            edge["q_rob"],
+            edge["q_suc"],
+            s=18,
+            facecolor="none",
+            edgecolor="C3",
+            label="on the boundary",
+        )
+        ax.set_xlabel("mean q_rob")
+        ax.set_ylabel("mean success")
+        spread = f" ± {rho.std():.2f}" if len(rho) > 1 else ""
+        ax.set_title(
+            f"{title}\nper-seed ρ {rho.mean():+.2f}{spread} ({len(rho)} seeds, "
+            f"{len(pair)} designs)",
+            fontsize=9,
+        )
+        ax.legend(fontsize=7, loc="best")
     return _save(fig, path)
 
 

@@ -230,3 +230,16 @@ def test_plot_landscape(tmp_path: Path) -> None:
         figures.plot_landscape(frame, tmp_path / "x.png", x="alpha3")
     with pytest.raises(ValueError, match=r"w must lie in \[0, 1\]"):
         figures.plot_landscape(frame, tmp_path / "x.png", w=1.5)
+    # One landscape's q_rob against another's success (here the same one, and an
+    # empty pair, drawn as "no data").
+    cross = figures.plot_landscape_cross(
+        {"same": (frame, frame), "none": (frame, frame.iloc[:0])}, tmp_path / "c.png"
+    )
+    _png_ok(cross)
+    with pytest.raises(ValueError, match="panels is empty"):
+        figures.plot_landscape_cross({}, tmp_path / "c.png")
+    with pytest.raises(ValueError, match="one landscape"):
+        figures.plot_landscape_cross(
+            {"mixed": (pd.concat([frame, frame.assign(sigma=0.6)]), frame)},
+            tmp_path / "c.png",
+        )
