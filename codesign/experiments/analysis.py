@@ -211,10 +211,11 @@ def _seed_of(name: str) -> int | None:
 def _envs(
     root: Path | Sequence[Path], kind: str, envs: Iterable[str] | None
 ) -> list[str]:
-    """``envs`` (short names), or every env with a ``<root>/<kind>/<env>`` folder in
-    the tree ``root`` or in any of the trees ``root``."""
+    """``envs`` (short names, each once: an env named twice is read once), or every
+    env with a ``<root>/<kind>/<env>`` folder in the tree ``root`` or in any of the
+    trees ``root``."""
     if envs is not None:
-        return [env_short(e) for e in envs]
+        return list(dict.fromkeys(env_short(e) for e in envs))
     roots = [root] if isinstance(root, Path) else root
     found = {p.name for r in roots for p in _subdirs(r / kind)}
     return sorted(found, key=_env_key)

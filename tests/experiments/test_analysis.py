@@ -881,6 +881,9 @@ def test_landscape_cross_by_hand(tmp_path: Path) -> None:
     write_landscape(tmp_path, 2, strong, sigma=0.6, stream=1)
     frame = analysis.landscape(tmp_path)
     assert frame.groupby("stream").size().to_dict() == {0: 18, 1: 22}
+    # An env named twice (id and short name) is read once.
+    twice = analysis.landscape(tmp_path, envs=["Scoop", "codesign/Scoop-v0"])
+    assert twice.equals(frame)
     base = frame[frame["stream"] == 0]
     other = frame[frame["stream"] == 1]
     cross = analysis.landscape_cross(base, other).set_index("seed")
