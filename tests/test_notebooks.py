@@ -23,7 +23,7 @@ import codesign.experiments
 
 NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
 # In the order a reader runs them (the experiment notebooks share one smoke root).
-NOTEBOOKS = ("tour", "fig5", "fig6", "table1", "fig7", "landscape")
+NOTEBOOKS = ("tour", "fig5", "fig6", "table1", "fig7", "landscape", "cross_landscapes")
 FIRST_CELL = 'SMOKE_TEST = os.environ.get("SMOKE_TEST", "0") == "1"'
 PUBLIC = {"codesign", "codesign.experiments", "codesign.policy", "codesign.bo"}
 CELL_TIMEOUT_S = 600
