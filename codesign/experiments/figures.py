@@ -18,6 +18,7 @@ so instead of drawing anything.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -681,8 +682,10 @@ def plot_landscape_cross(
     if not panels:
         raise ValueError("panels is empty: give at least one (rob, suc) pair")
     n = len(panels)
-    fig, axes = _subplots(1, n, (4.0 * n, 3.6))
-    for ax, (title, (rob, suc)) in zip(axes[0], panels.items(), strict=True):
+    fig, axes = _subplots(1, n, (4.2 * n, 4.0))
+    fig.set_layout_engine("constrained")
+    for ax, (name, (rob, suc)) in zip(axes[0], panels.items(), strict=True):
+        title = "\n".join(textwrap.wrap(name, 44))
         rho = analysis.landscape_cross(rob, suc)["rho"].dropna()
         a = analysis.landscape_means(rob)
         b = analysis.landscape_means(suc)
