@@ -401,7 +401,8 @@ class LandscapeSettings:
     """Budgets of the ``"landscape"`` units (one grid per env, variant and seed).
 
     The grid has ``grid[env]`` equally spaced values per design coordinate, both
-    bounds included, and holds every combination (``grid ** dim`` designs).
+    bounds included, and holds every combination (``grid ** dim`` designs) that
+    satisfies the design space's constraints (Panda UPush: 63 of 3 ** 4).
 
     Attributes:
         grid: Points per axis, per env id (>= 2).

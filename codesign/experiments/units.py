@@ -842,7 +842,9 @@ LANDSCAPE_SIGMA_PROTOCOL = (
 
 def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
     """Every combination of ``points`` equally spaced values per coordinate of a
-    design box, both bounds included, the last coordinate varying fastest.
+    design box, both bounds included, the last coordinate varying fastest, less the
+    combinations that violate one of the space's constraints (Panda UPush's
+    ``segments_do_not_cross``: no rollout can be made of them).
 
     Raises:
         ValueError: ``points`` below 2, or more than
@@ -862,13 +864,16 @@ def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
             f"{count} designs, more than {LANDSCAPE_MAX_DESIGNS}; use fewer points"
         )
     axes = [np.linspace(float(p.low), float(p.high), points) for p in params]
-    return [[float(v) for v in combo] for combo in itertools.product(*axes)]
+    grid = ([float(v) for v in combo] for combo in itertools.product(*axes))
+    return [d for d in grid if design_space.contains(d)]
 
 
 @dataclass(frozen=True)
 class LandscapeUnit(Unit):
     """One trained policy's test success and q_rob on every design of a grid over
-    the design box: ``landscape/<Env>/<variant>/seed<k>.json``.
+    the design box (:func:`landscape_grid`: the points that satisfy the space's
+    constraints; the file's ``infeasible`` counts the others):
+    ``landscape/<Env>/<variant>/seed<k>.json``.
 
     Each design gets ``n`` rollouts with tasks stratified over H
     (:meth:`~codesign.policy.PolicyEvaluator.test_results`) on the seed stream
@@ -1014,6 +1019,8 @@ class LandscapeUnit(Unit):
                 complete,
                 sigma=evaluator.sigma,
                 parameters=parameters,
+                # Grid points outside the space's constraints (not rolled out).
+                infeasible=self.grid ** len(parameters) - len(designs),
                 designs=[done[tuple(d)] for d in designs if tuple(d) in done],
                 wall_time_s=round(
                     float((stored or {}).get("wall_time_s", 0.0))

@@ -412,6 +412,15 @@ def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> 
             LandscapeUnit(**{**unit.__dict__, **bad})
     with pytest.raises(ValueError, match="points must be"):
         landscape_grid(space, 1)
+    # A constrained box: the grid points that violate a constraint are left out (no
+    # rollout can be made of them), e.g. Panda UPush's first corner, whose distal
+    # segments cross.
+    panda = env_class("codesign/PandaUPush-v0").design_space
+    kept = landscape_grid(panda, 3)
+    assert len(kept) == 63 and all(panda.contains(d) for d in kept)
+    corner = [float(p.low) for p in panda.parameters]
+    assert not panda.contains(corner) and corner not in kept
+    assert data["infeasible"] == 0
     catch = env_class("codesign/Catch-v0").design_space  # 5 coordinates: 5**5 designs
     with pytest.raises(ValueError, match="3125 designs"):
         landscape_grid(catch, 5)
