@@ -883,12 +883,12 @@ class LandscapeUnit(Unit):
     ``pert1`` variants) unless ``sigma`` is given: then the file is
     ``landscape/<Env>/<variant>-sigma<σ:.2f>/seed<k>.json`` and the rollouts are the
     default's with the disturbance scaled. ``stream`` ``k > 0`` draws other rollouts
-    (tasks, initial states, disturbances) on the seed stream ``seed +
-    LANDSCAPE_SEED_OFFSET + k * LANDSCAPE_STREAM_STRIDE``, still common to every
-    design, so two streams of the same grid are independent measurements of it; the
-    file gains ``-stream<k>``. Actions are deterministic, q_rob is
-    computed per rollout. The file is written after every design; a rerun tests only
-    the designs missing.
+    (the same stratified tasks, other initial states and disturbances) on the seed
+    stream ``seed + LANDSCAPE_SEED_OFFSET + k * LANDSCAPE_STREAM_STRIDE``, still
+    common to every design, so two streams of the same grid are independent
+    measurements of it; the file gains ``-stream<k>``. Actions are deterministic,
+    q_rob is computed per rollout. The file is written after every design; a rerun
+    tests only the designs missing.
 
     Attributes:
         env_id: The environment.
