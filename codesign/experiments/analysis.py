@@ -892,10 +892,9 @@ def landscape_means(
 
     Returns:
         Columns ``env``, ``variant``, ``sigma``, ``stream``, the design's
-        coordinates, ``n_bounds``,
-        ``on_boundary``, ``n_seeds``, ``q_suc``, ``q_rob`` (means over seeds), their
-        standard deviations over seeds ``q_suc_std``, ``q_rob_std``, and ``s_w``
-        (with ``w``). In grid order.
+        coordinates, ``n_bounds``, ``on_boundary``, ``n_seeds``, ``q_suc``,
+        ``q_rob`` (means over seeds), their standard deviations over seeds
+        ``q_suc_std``, ``q_rob_std``, and ``s_w`` (with ``w``). In grid order.
 
     Raises:
         ValueError: ``w`` outside [0, 1].
@@ -940,9 +939,8 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
 
     Returns:
         Columns ``env``, ``variant``, ``sigma``, ``stream``, ``peak_of``, the peak
-        design's
-        coordinates, its mean ``q_suc`` and ``q_rob`` and its ``n_bounds``. Of tied
-        designs the first in grid order.
+        design's coordinates, its mean ``q_suc`` and ``q_rob`` and its
+        ``n_bounds``. Of tied designs the first in grid order.
     """
     means = landscape_means(frame, w=w)
     quantities = ("q_suc", "q_rob") if w is None else ("q_suc", "q_rob", "s_w")
