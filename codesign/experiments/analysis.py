@@ -872,6 +872,11 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
 _LANDSCAPE_CELL = ["env", "variant", "sigma", "stream"]
 
 
+def _cell(key: tuple[Any, ...]) -> dict[str, Any]:
+    """A ``groupby(_LANDSCAPE_CELL)`` key as the record's leading columns."""
+    return dict(zip(_LANDSCAPE_CELL, key, strict=True))
+
+
 def landscape_coordinates(frame: pd.DataFrame) -> list[str]:
     """The design coordinates of a :func:`landscape` frame that hold a value."""
     return [
@@ -903,7 +908,7 @@ def landscape_means(
         raise ValueError(f"w must lie in [0, 1], got {w!r}")
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     out = []
-    for (env, variant, sigma, stream), g in here.groupby(_LANDSCAPE_CELL, sort=False):
+    for key, g in here.groupby(_LANDSCAPE_CELL, sort=False):
         coords = landscape_coordinates(g)
         by = g.groupby(coords, sort=False)
         m = by.agg(
@@ -917,10 +922,8 @@ def landscape_means(
         ).reset_index()
         if w is not None:
             m["s_w"] = float(w) * m["q_suc"] + (1.0 - float(w)) * m["q_rob"]
-        m.insert(0, "stream", stream)
-        m.insert(0, "sigma", sigma)
-        m.insert(0, "variant", variant)
-        m.insert(0, "env", env)
+        for i, (col, value) in enumerate(_cell(key).items()):
+            m.insert(i, col, value)
         out.append(m)
     if not out:
         cols = ["env", "variant", "sigma", "stream", "n_bounds", "on_boundary"]
@@ -946,16 +949,13 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
     quantities = ("q_suc", "q_rob") if w is None else ("q_suc", "q_rob", "s_w")
     names = landscape_coordinates(frame)
     out = []
-    for (env, variant, sigma, stream), g in means.groupby(_LANDSCAPE_CELL, sort=False):
+    for key, g in means.groupby(_LANDSCAPE_CELL, sort=False):
         coords = [c for c in names if c in g and g[c].notna().any()]
         for q in quantities:
             best = g.loc[g[q].idxmax()]
             out.append(
                 dict(
-                    env=env,
-                    variant=variant,
-                    sigma=sigma,
-                    stream=stream,
+                    **_cell(key),
                     peak_of=q,
                     **{c: float(best[c]) for c in coords},
                     q_suc=float(best["q_suc"]),
@@ -995,18 +995,13 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     coords = landscape_coordinates(frame)
     out = []
-    for (env, variant, sigma, stream, seed), g in here.groupby(
-        [*_LANDSCAPE_CELL, "seed"], sort=False
-    ):
+    for (*key, seed), g in here.groupby([*_LANDSCAPE_CELL, "seed"], sort=False):
         dims = int(g[coords].notna().any().sum())  # this env's coordinates
         inside = g[~g["on_boundary"]]
         corner = g[g["n_bounds"] == dims]
         edge = g[g["on_boundary"] & (g["n_bounds"] < dims)]
         rec: dict[str, Any] = dict(
-            env=env,
-            variant=variant,
-            sigma=sigma,
-            stream=int(stream),
+            **_cell(tuple(key)),
             seed=int(seed),
             n_designs=len(g),
             n_boundary=int(g["on_boundary"].sum()),
@@ -1055,20 +1050,9 @@ def landscape_effects(
     if seeds is not None:
         per_seed = per_seed[per_seed["seed"].isin(_seed_set(seeds))]
     out = []
-    for (env, variant, sigma, stream), g in per_seed.groupby(
-        _LANDSCAPE_CELL, sort=False
-    ):
+    for key, g in per_seed.groupby(_LANDSCAPE_CELL, sort=False):
         for name in LANDSCAPE_STATISTICS:
-            out.append(
-                dict(
-                    env=env,
-                    variant=variant,
-                    sigma=sigma,
-                    stream=stream,
-                    statistic=name,
-                    **seed_test(g[name]),
-                )
-            )
+            out.append(dict(**_cell(key), statistic=name, **seed_test(g[name])))
     cols = ["env", "variant", "sigma", "stream", "statistic", "n", "mean", "std"]
     cols += ["t", "p"]
     return pd.DataFrame(out, columns=cols)
@@ -1117,10 +1101,11 @@ def landscape_cross(
     _one_landscape(suc, "suc")
     a = rob[rob["complete"]] if complete_only and not rob.empty else rob
     b = suc[suc["complete"]] if complete_only and not suc.empty else suc
+    by_seed = dict(list(b.groupby(["env", "seed"], sort=False)))
     out = []
     for (env, seed), ga in a.groupby(["env", "seed"], sort=False):
-        gb = b[(b["env"] == env) & (b["seed"] == seed)]
-        if gb.empty:
+        gb = by_seed.get((env, seed))
+        if gb is None:
             continue
         coords = landscape_coordinates(ga)
         pair = ga[[*coords, "q_rob"]].merge(

@@ -563,8 +563,7 @@ def plot_landscape(
 
     Raises:
         ValueError: The frame holds several envs, variants, σ_ε or streams, ``x`` /
-            ``y`` is
-            not a coordinate, or ``w`` is outside [0, 1].
+            ``y`` is not a coordinate, or ``w`` is outside [0, 1].
     """
     if w is not None and not 0.0 <= float(w) <= 1.0:
         raise ValueError(f"w must lie in [0, 1], got {w!r}")
