@@ -237,6 +237,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "sigmas": args.sigmas,
         "rollouts": args.rollouts,
         "stream": args.stream,
+        "grid": args.grid,
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -408,6 +409,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         help="landscape: the rollouts' seed stream (default 0); another stream "
         "measures the same grid on independent rollouts",
+    )
+    p.add_argument(
+        "--grid",
+        type=int,
+        help="landscape: points per design coordinate, both bounds included "
+        "(default: the preset's, paper VPush 13, Scoop 7, Catch and Panda UPush 3)",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")

@@ -870,6 +870,8 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
 
 #: A landscape's cell: one policy variant of one env at one σ_ε on one seed stream.
 _LANDSCAPE_CELL = ["env", "variant", "sigma", "stream"]
+#: The per-design measures of a landscape.
+_LANDSCAPE_MEASURES = ("q_rob", "q_suc")
 
 
 def _cell(key: tuple[Any, ...]) -> dict[str, Any]:
@@ -1072,22 +1074,32 @@ def _one_landscape(frame: pd.DataFrame, name: str) -> None:
 
 
 def landscape_cross(
-    rob: pd.DataFrame, suc: pd.DataFrame, *, complete_only: bool = True
+    a: pd.DataFrame,
+    b: pd.DataFrame,
+    /,
+    *,
+    x: str = "q_rob",
+    y: str = "q_suc",
+    complete_only: bool = True,
 ) -> pd.DataFrame:
-    """Per seed, Spearman's ρ of one landscape's q_rob and another's success.
+    """Per seed, Spearman's ρ of one landscape's measure ``x`` and another's ``y``.
 
-    ``rob`` and ``suc`` are :func:`landscape` frames of the same grid, one landscape
+    ``a`` and ``b`` are :func:`landscape` frames of the same grid, one landscape
     per env each: say the training σ_ε's and a stronger one (does the q_rob that
     S_w reads predict success under strong disturbance?), or two seed streams at
-    one σ_ε (q_rob and success measured on disjoint rollouts). For each (env, seed)
-    both hold, the rank correlation over the designs both have of ``rob``'s q_rob(d)
-    and ``suc``'s q_suc(d) (average ranks for ties; NaN with fewer than three
-    designs or either constant). Given one frame twice it is
-    :func:`landscape_seeds`' ``rho``.
+    one σ_ε (the measures read from disjoint rollouts). For each (env, seed) both
+    hold, the rank correlation over the designs both have of ``a``'s ``x``(d) and
+    ``b``'s ``y``(d) (average ranks for ties; NaN with fewer than three designs or
+    either constant). By default ``a``'s q_rob against ``b``'s success; given one
+    frame twice that is :func:`landscape_seeds`' ``rho``. ``x = y = "q_suc"`` on two
+    streams is the success landscape's test-retest reliability: how far the
+    rollouts reproduce the designs' order at all.
 
     Args:
-        rob: The landscape whose q_rob is read.
-        suc: The landscape whose success is read.
+        a: The landscape whose ``x`` is read.
+        b: The landscape whose ``y`` is read.
+        x: ``"q_rob"`` (default) or ``"q_suc"``.
+        y: ``"q_suc"`` (default) or ``"q_rob"``.
         complete_only: Leave out partial units (default).
 
     Returns:
@@ -1095,30 +1107,36 @@ def landscape_cross(
 
     Raises:
         ValueError: A frame holds more than one landscape (variant, σ_ε, stream) of
-            an env.
+            an env, or ``x`` or ``y`` is not a measure.
     """
-    _one_landscape(rob, "rob")
-    _one_landscape(suc, "suc")
-    a = rob[rob["complete"]] if complete_only and not rob.empty else rob
-    b = suc[suc["complete"]] if complete_only and not suc.empty else suc
-    by_seed = dict(list(b.groupby(["env", "seed"], sort=False)))
+    for name, measure in (("x", x), ("y", y)):
+        if measure not in _LANDSCAPE_MEASURES:
+            raise ValueError(
+                f"{name} must be one of {list(_LANDSCAPE_MEASURES)}, got {measure!r}"
+            )
+    _one_landscape(a, "a")
+    _one_landscape(b, "b")
+    fa = a[a["complete"]] if complete_only and not a.empty else a
+    fb = b[b["complete"]] if complete_only and not b.empty else b
+    by_seed = dict(list(fb.groupby(["env", "seed"], sort=False)))
     out = []
-    for (env, seed), ga in a.groupby(["env", "seed"], sort=False):
+    for (env, seed), ga in fa.groupby(["env", "seed"], sort=False):
         gb = by_seed.get((env, seed))
         if gb is None:
             continue
         coords = landscape_coordinates(ga)
-        pair = ga[[*coords, "q_rob"]].merge(
-            gb[[*coords, "q_suc"]], on=coords, how="inner"
+        pair = ga[[*coords, x]].merge(
+            gb[[*coords, y]], on=coords, how="inner", suffixes=("_a", "_b")
         )
-        x, y = pair["q_rob"].to_numpy(float), pair["q_suc"].to_numpy(float)
-        ok = len(pair) > 2 and np.ptp(x) > 0 and np.ptp(y) > 0
+        cx, cy = (x, y) if x != y else (f"{x}_a", f"{y}_b")
+        u, v = pair[cx].to_numpy(float), pair[cy].to_numpy(float)
+        ok = len(pair) > 2 and np.ptp(u) > 0 and np.ptp(v) > 0
         out.append(
             dict(
                 env=env,
                 seed=int(seed),
                 n_designs=len(pair),
-                rho=float(stats.spearmanr(x, y).statistic) if ok else math.nan,
+                rho=float(stats.spearmanr(u, v).statistic) if ok else math.nan,
             )
         )
     return pd.DataFrame(out, columns=["env", "seed", "n_designs", "rho"])

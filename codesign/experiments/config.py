@@ -734,6 +734,7 @@ def experiment_config(
     sigmas: tuple[float, ...] | list[float] | None = None,
     rollouts: int | None = None,
     stream: int | None = None,
+    grid: int | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -755,6 +756,10 @@ def experiment_config(
         rollouts: ``landscape`` only: test rollouts per design for every env
             instead of the preset's.
         stream: ``landscape`` only: the rollouts' seed stream instead of 0.
+        grid: ``landscape`` only: points per design coordinate for every env
+            instead of the preset's (:data:`LANDSCAPE_GRID`; >= 2). A unit file
+            records its grid, so a grid other than an existing file's goes to
+            another stream (or ``root``).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -825,6 +830,10 @@ def experiment_config(
         if kind != "landscape":
             raise ValueError(f"stream applies to kind landscape, not {kind!r}")
         landscape = dataclasses.replace(landscape, stream=stream)
+    if grid is not None:
+        if kind != "landscape":
+            raise ValueError(f"grid applies to kind landscape, not {kind!r}")
+        landscape = dataclasses.replace(landscape, grid=dict.fromkeys(env_ids, grid))
     return ExperimentConfig(
         kind=kind,
         preset=preset,

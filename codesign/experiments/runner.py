@@ -238,6 +238,7 @@ def plan_experiment(
     sigmas: list[float] | tuple[float, ...] | None = None,
     rollouts: int | None = None,
     stream: int | None = None,
+    grid: int | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -245,7 +246,7 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows, sigmas, rollouts, stream: See
+        preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid: See
             :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
@@ -262,7 +263,7 @@ def plan_experiment(
         training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
-        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream)
+        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream, grid)
         if any(a is not None for a in picked):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
@@ -277,6 +278,7 @@ def plan_experiment(
             sigmas=sigmas,
             rollouts=rollouts,
             stream=stream,
+            grid=grid,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -510,6 +512,7 @@ def run_experiment(
     sigmas: list[float] | tuple[float, ...] | None = None,
     rollouts: int | None = None,
     stream: int | None = None,
+    grid: int | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -522,8 +525,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas, rollouts, stream: Narrow the preset's
-            selections
+        envs, seeds, variants, rows, sigmas, rollouts, stream, grid: Narrow the
+            preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
@@ -558,6 +561,7 @@ def run_experiment(
         sigmas=sigmas,
         rollouts=rollouts,
         stream=stream,
+        grid=grid,
     )
     config = plan.config
     root_path = Path(root).resolve()

@@ -901,6 +901,20 @@ def test_landscape_cross_by_hand(tmp_path: Path) -> None:
     assert same.loc[0, "rho"] == pytest.approx(-1.0)
     # Flat q_rob: no correlation.
     assert math.isnan(analysis.landscape_cross(other, base).loc[0, "rho"])
+    # Other measures: success against success across the streams (inside 1.0, edges
+    # 0.75, corners 0.5 against 0.5 / 0.75 / 1.0: reversed ranks), a frame's success
+    # against itself, its success against its own q_rob (the default's ρ), and the
+    # flat q_rob against q_rob.
+    suc = analysis.landscape_cross(base, other, x="q_suc", y="q_suc").set_index("seed")
+    assert suc.loc[0, "rho"] == pytest.approx(-1.0) and suc.loc[0, "n_designs"] == 9
+    itself = analysis.landscape_cross(base, base, x="q_suc", y="q_suc")
+    assert itself["rho"].tolist() == pytest.approx([1.0, 1.0])
+    swapped = analysis.landscape_cross(base, base, x="q_suc", y="q_rob")
+    assert swapped["rho"].tolist() == pytest.approx(same["rho"].tolist())
+    flat = analysis.landscape_cross(other, other, x="q_rob", y="q_rob")
+    assert flat["rho"].isna().all()
+    with pytest.raises(ValueError, match="x must be one of"):
+        analysis.landscape_cross(base, other, x="success")
     # Two landscapes of one env in a frame would be paired wrongly: refused.
     with pytest.raises(ValueError, match="one landscape"):
         analysis.landscape_cross(frame, base)

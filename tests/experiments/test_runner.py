@@ -603,6 +603,20 @@ def test_dry_run_plans_the_paper_fig5(
     assert not root.exists()  # a dry run writes nothing
 
 
+def test_dry_run_plans_a_landscape_grid(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    args = ["experiment", "landscape", "--env", "Scoop", "--variants", "rob1-pert1"]
+    args += ["--seeds", "0", "--sigmas", "0.6", "--grid", "3", "--stream", "2"]
+    assert main([*args, "--dry-run", "--root", str(tmp_path)]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    (unit,) = [u for u in plan["units"] if u["key"].startswith("landscape/")]
+    assert unit["key"] == "landscape/Scoop/rob1-pert1-sigma0.60-stream2/seed0"
+    assert unit["unit"]["grid"] == 3 and unit["unit"]["stream"] == 2
+    assert main(["experiment", "fig6", "--grid", "3", "--dry-run"]) == 2
+    assert "grid applies to kind landscape" in capsys.readouterr().err
+
+
 def test_results_of_another_config_are_refused(tree: dict, tmp_path: Path) -> None:
     import shutil
 

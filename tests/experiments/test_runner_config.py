@@ -352,6 +352,10 @@ def test_landscape_plan_and_settings() -> None:
     assert "stream" not in maps[0].describe()
     with pytest.raises(ValueError, match="stream applies to kind landscape"):
         experiment_config("table1", stream=1)
+    with pytest.raises(ValueError, match="grid applies to kind landscape"):
+        experiment_config("fig6", grid=3)
+    with pytest.raises(ValueError, match="must be >= 2"):
+        experiment_config("landscape", grid=1)
     with pytest.raises(ValueError, match=r"landscape\.stream"):
         LandscapeSettings(stream=-1)
     with pytest.raises(ValueError, match="sigma must be finite"):
@@ -360,3 +364,35 @@ def test_landscape_plan_and_settings() -> None:
         LandscapeSettings(grid={"codesign/Scoop-v0": 1})
     with pytest.raises(ValueError, match=r"landscape\.rollouts"):
         LandscapeSettings(rollouts={"codesign/Scoop-v0": 0})
+
+
+def test_landscape_grid_choice(tmp_path: Path) -> None:
+    # --grid: the points per axis of every env's grid; the key is the unit's cell,
+    # so a file of the same cell made with another grid is a conflict, not reused.
+    plan = plan_experiment(
+        "landscape",
+        "paper",
+        envs=["Scoop", "VPush"],
+        seeds=[0],
+        variants=["rob1-pert1"],
+        sigmas=[0.6],
+        grid=3,
+        stream=2,
+    )
+    maps = [u for u in plan.units if isinstance(u, LandscapeUnit)]
+    assert [(u.env_id, u.grid) for u in maps] == [
+        ("codesign/Scoop-v0", 3),
+        ("codesign/VPush-v0", 3),
+    ]
+    assert maps[0].key == "landscape/Scoop/rob1-pert1-sigma0.60-stream2/seed0"
+    assert plan.config.to_dict()["landscape"]["grid"] == {
+        "codesign/Scoop-v0": 3,
+        "codesign/VPush-v0": 3,
+    }
+    seven = LandscapeUnit(**{**maps[0].__dict__, "grid": 7})
+    path = seven.path(tmp_path)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({"unit": seven.describe(), "complete": True}))
+    assert seven.state(tmp_path) == "complete"
+    with pytest.raises(UnitConfigError, match="grid"):
+        maps[0].state(tmp_path)
