@@ -664,51 +664,66 @@ def plot_landscape(
 
 
 def plot_landscape_cross(
-    panels: dict[str, tuple[pd.DataFrame, pd.DataFrame]], path: str | Path
+    panels: dict[
+        str,
+        tuple[pd.DataFrame, pd.DataFrame] | tuple[pd.DataFrame, pd.DataFrame, str, str],
+    ],
+    path: str | Path,
 ) -> Path:
-    """One landscape's q_rob against another's success, design by design.
+    """One landscape's measure against another's, design by design.
 
-    One panel per entry of ``panels`` (title → ``(rob, suc)``, two
+    One panel per entry of ``panels``: title → ``(a, b)`` or ``(a, b, x, y)``, two
     :func:`~codesign.experiments.analysis.landscape` frames of one env's grid, one
-    landscape each): a point per design at (mean q_rob over ``rob``'s seeds, mean
-    success over ``suc``'s), boundary designs hollow, and in the title the per-seed
-    Spearman ρ (:func:`~codesign.experiments.analysis.landscape_cross`) as mean ±
-    std over seeds.
+    landscape each, and the measures read (``"q_rob"`` or ``"q_suc"``; by default
+    ``a``'s q_rob and ``b``'s success). A point per design at (mean ``x`` over
+    ``a``'s seeds, mean ``y`` over ``b``'s), boundary designs hollow, and in the
+    title the per-seed Spearman ρ
+    (:func:`~codesign.experiments.analysis.landscape_cross`) as mean ± std over seeds.
 
     Raises:
-        ValueError: ``panels`` is empty, or a frame holds several landscapes of an env.
+        ValueError: ``panels`` is empty, an entry is not 2 or 4 long, a measure is
+            unknown, or a frame holds several landscapes of an env.
     """
     if not panels:
-        raise ValueError("panels is empty: give at least one (rob, suc) pair")
+        raise ValueError("panels is empty: give at least one (a, b) pair")
+    label = {"q_rob": "q_rob", "q_suc": "success"}
+    for name, entry in panels.items():
+        if len(entry) not in (2, 4):
+            raise ValueError(
+                f"panel {name!r} must be (a, b) or (a, b, x, y), got {len(entry)} items"
+            )
     n = len(panels)
     fig, axes = _subplots(1, n, (4.2 * n, 4.0))
     fig.set_layout_engine("constrained")
-    for ax, (name, (rob, suc)) in zip(axes[0], panels.items(), strict=True):
+    for ax, (name, entry) in zip(axes[0], panels.items(), strict=True):
+        a_frame, b_frame = entry[0], entry[1]
+        x, y = (entry[2], entry[3]) if len(entry) == 4 else ("q_rob", "q_suc")
         title = "\n".join(textwrap.wrap(name, 44))
-        rho = analysis.landscape_cross(rob, suc)["rho"].dropna()
-        a = analysis.landscape_means(rob)
-        b = analysis.landscape_means(suc)
+        rho = analysis.landscape_cross(a_frame, b_frame, x=x, y=y)["rho"].dropna()
+        a = analysis.landscape_means(a_frame)
+        b = analysis.landscape_means(b_frame)
         if a.empty or b.empty or rho.empty:
             _no_data(ax, "no complete pair of landscapes")
             ax.set_title(title, fontsize=9)
             continue
-        coords = analysis.landscape_coordinates(rob)
-        pair = a[[*coords, "q_rob", "on_boundary"]].merge(
-            b[[*coords, "q_suc"]], on=coords
+        coords = analysis.landscape_coordinates(a_frame)
+        pair = a[[*coords, x, "on_boundary"]].merge(
+            b[[*coords, y]], on=coords, suffixes=("_a", "_b")
         )
+        cx, cy = (x, y) if x != y else (f"{x}_a", f"{y}_b")
         inside = pair[~pair["on_boundary"]]
         edge = pair[pair["on_boundary"]]
-        ax.scatter(inside["q_rob"], inside["q_suc"], s=18, color="C0", label="inside")
+        ax.scatter(inside[cx], inside[cy], s=18, color="C0", label="inside")
         ax.scatter(
-            edge["q_rob"],
-            edge["q_suc"],
+            edge[cx],
+            edge[cy],
             s=18,
             facecolor="none",
             edgecolor="C3",
             label="on the boundary",
         )
-        ax.set_xlabel("mean q_rob")
-        ax.set_ylabel("mean success")
+        ax.set_xlabel(f"mean {label[x]}")
+        ax.set_ylabel(f"mean {label[y]}")
         spread = f" ± {rho.std():.2f}" if len(rho) > 1 else ""
         ax.set_title(
             f"{title}\nper-seed ρ {rho.mean():+.2f}{spread} ({len(rho)} seeds, "

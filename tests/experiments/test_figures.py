@@ -236,8 +236,25 @@ def test_plot_landscape(tmp_path: Path) -> None:
         {"same": (frame, frame), "none": (frame, frame.iloc[:0])}, tmp_path / "c.png"
     )
     _png_ok(cross)
+    # Other measures: success against success, q_rob against q_rob.
+    both = figures.plot_landscape_cross(
+        {
+            "success": (frame, frame, "q_suc", "q_suc"),
+            "q_rob": (frame, frame, "q_rob", "q_rob"),
+        },
+        tmp_path / "r.png",
+    )
+    _png_ok(both)
     with pytest.raises(ValueError, match="panels is empty"):
         figures.plot_landscape_cross({}, tmp_path / "c.png")
+    with pytest.raises(ValueError, match=r"must be \(a, b\) or \(a, b, x, y\)"):
+        figures.plot_landscape_cross(
+            {"bad": (frame, frame, "q_suc")}, tmp_path / "c.png"
+        )
+    with pytest.raises(ValueError, match="y must be one of"):
+        figures.plot_landscape_cross(
+            {"bad": (frame, frame, "q_suc", "success")}, tmp_path / "c.png"
+        )
     with pytest.raises(ValueError, match="one landscape"):
         figures.plot_landscape_cross(
             {"mixed": (pd.concat([frame, frame.assign(sigma=0.6)]), frame)},
