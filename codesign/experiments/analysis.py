@@ -1125,11 +1125,12 @@ def landscape_cross(
         if gb is None:
             continue
         coords = landscape_coordinates(ga)
-        pair = ga[[*coords, x]].merge(
-            gb[[*coords, y]], on=coords, how="inner", suffixes=("_a", "_b")
+        pair = (
+            ga[[*coords, x]]
+            .rename(columns={x: "_x"})
+            .merge(gb[[*coords, y]].rename(columns={y: "_y"}), on=coords, how="inner")
         )
-        cx, cy = (x, y) if x != y else (f"{x}_a", f"{y}_b")
-        u, v = pair[cx].to_numpy(float), pair[cy].to_numpy(float)
+        u, v = pair["_x"].to_numpy(float), pair["_y"].to_numpy(float)
         ok = len(pair) > 2 and np.ptp(u) > 0 and np.ptp(v) > 0
         out.append(
             dict(

@@ -707,16 +707,17 @@ def plot_landscape_cross(
             ax.set_title(title, fontsize=9)
             continue
         coords = analysis.landscape_coordinates(a_frame)
-        pair = a[[*coords, x, "on_boundary"]].merge(
-            b[[*coords, y]], on=coords, suffixes=("_a", "_b")
+        pair = (
+            a[[*coords, x, "on_boundary"]]
+            .rename(columns={x: "_x"})
+            .merge(b[[*coords, y]].rename(columns={y: "_y"}), on=coords)
         )
-        cx, cy = (x, y) if x != y else (f"{x}_a", f"{y}_b")
         inside = pair[~pair["on_boundary"]]
         edge = pair[pair["on_boundary"]]
-        ax.scatter(inside[cx], inside[cy], s=18, color="C0", label="inside")
+        ax.scatter(inside["_x"], inside["_y"], s=18, color="C0", label="inside")
         ax.scatter(
-            edge[cx],
-            edge[cy],
+            edge["_x"],
+            edge["_y"],
             s=18,
             facecolor="none",
             edgecolor="C3",
