@@ -222,6 +222,32 @@ def _cmd_ship(args: argparse.Namespace) -> int:
 
 
 # -- experiment ------------------------------------------------------------------
+def _parse_box(
+    specs: list[str] | None,
+) -> dict[str, float | tuple[float, float]] | None:
+    """``--box NAME=VALUE NAME=LOW:HIGH ...`` as the ``box`` mapping."""
+    if specs is None:
+        return None
+    box: dict[str, float | tuple[float, float]] = {}
+    for spec in specs:
+        name, eq, value = spec.partition("=")
+        try:
+            if not (eq and name):
+                raise ValueError
+            parts = [float(v) for v in value.split(":")]
+            if len(parts) not in (1, 2):
+                raise ValueError
+        except ValueError:
+            raise ValueError(
+                f"--box {spec!r}: write NAME=VALUE or NAME=LOW:HIGH "
+                "(e.g. --box l6=0.06 kappa=15:30)"
+            ) from None
+        if name in box:
+            raise ValueError(f"--box gives {name!r} twice")
+        box[name] = parts[0] if len(parts) == 1 else (parts[0], parts[1])
+    return box
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from codesign.experiments.runner import (
         ExperimentError,
@@ -238,6 +264,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "rollouts": args.rollouts,
         "stream": args.stream,
         "grid": args.grid,
+        "box": _parse_box(args.box),
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -415,6 +442,14 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         help="landscape: points per design coordinate, both bounds included "
         "(default: the preset's, paper VPush 13, Scoop 7, Catch and Panda UPush 3)",
+    )
+    p.add_argument(
+        "--box",
+        nargs="+",
+        metavar="NAME=VALUE|NAME=LOW:HIGH",
+        help="landscape: a sub-box of the design box; each coordinate named is held "
+        "at VALUE or spans LOW:HIGH with --grid points (its files end in "
+        "-box-<label>)",
     )
     p.add_argument("--backend", default="local", choices=["local", "ray"])
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")

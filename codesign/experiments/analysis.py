@@ -65,6 +65,7 @@ from codesign.experiments.paper import (
     PAPER_VARIANTS,
     env_short,
 )
+from codesign.experiments.units import box_label
 
 __all__ = [
     "BOOTSTRAP_LEVEL",
@@ -754,9 +755,10 @@ def landscape(
 ) -> pd.DataFrame:
     """Per-design test success and q_rob of the ``landscape`` units.
 
-    One record per (env, variant, σ_ε, stream, seed, design) of
+    One record per (env, variant, σ_ε, stream, box, seed, design) of
     :class:`~codesign.experiments.units.LandscapeUnit` files
-    (``landscape/<Env>/<variant>[-sigma<σ>][-stream<k>]/seed<k>.json``); a partial unit
+    (``landscape/<Env>/<variant>[-sigma<σ>][-stream<k>][-box-<label>]/seed<k>.json``);
+    a partial unit
     contributes the designs it has, marked ``complete=False``.
 
     Args:
@@ -767,7 +769,9 @@ def landscape(
     Returns:
         Columns ``env``, ``variant``, ``sigma`` (σ_ε of the rollouts),
         ``default_sigma`` (the env's default σ_ε: the unit set none), ``stream``
-        (the rollouts' seed stream, 0 unless the unit set one), ``seed``,
+        (the rollouts' seed stream, 0 unless the unit set one), ``box`` (the
+        sub-box's :func:`~codesign.experiments.units.box_label`, ``""`` for the
+        whole design box), ``seed``,
         ``complete``, ``n`` (rollouts of the design), the design's coordinates
         (the design space's parameter names; the union over envs, NaN where an env
         lacks one), ``q_suc``, ``q_rob`` (means
@@ -806,6 +810,7 @@ def landscape(
                         sigma=math.nan if sigma is None else float(sigma),
                         default_sigma="sigma" not in unit,
                         stream=int(unit.get("stream", 0)),
+                        box=box_label(unit.get("box", [])),
                         seed=seed,
                         complete=bool(data.get("complete")),
                         n=len(suc),
@@ -816,7 +821,8 @@ def landscape(
                         on_boundary=hits > 0,
                     )
                 )
-    cols = ["env", "variant", "sigma", "default_sigma", "stream", "seed", "complete"]
+    cols = ["env", "variant", "sigma", "default_sigma", "stream", "box", "seed"]
+    cols += ["complete"]
     cols += ["n", *names]
     frame = pd.DataFrame(
         out, columns=[*cols, "q_suc", "q_rob", "n_bounds", "on_boundary"]
@@ -833,7 +839,7 @@ def landscape(
         )
     frame["_env"] = frame["env"].map(_env_key)
     frame = frame.sort_values(
-        ["_env", "variant", "sigma", "stream", "seed"], kind="stable"
+        ["_env", "variant", "sigma", "stream", "box", "seed"], kind="stable"
     )
     return frame.drop(columns="_env").reset_index(drop=True)
 
@@ -845,6 +851,7 @@ _LANDSCAPE_META = (
     "sigma",
     "default_sigma",
     "stream",
+    "box",
     "seed",
     "complete",
     "n",
@@ -868,8 +875,9 @@ LANDSCAPE_STATISTICS: tuple[str, ...] = (
 )
 
 
-#: A landscape's cell: one policy variant of one env at one σ_ε on one seed stream.
-_LANDSCAPE_CELL = ["env", "variant", "sigma", "stream"]
+#: A landscape's cell: one policy variant of one env at one σ_ε on one seed stream,
+#: over one (sub-)box.
+_LANDSCAPE_CELL = ["env", "variant", "sigma", "stream", "box"]
 #: The per-design measures of a landscape.
 _LANDSCAPE_MEASURES = ("q_rob", "q_suc")
 
@@ -898,7 +906,7 @@ def landscape_means(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, ``stream``, the design's
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``box``, the design's
         coordinates, ``n_bounds``, ``on_boundary``, ``n_seeds``, ``q_suc``,
         ``q_rob`` (means over seeds), their standard deviations over seeds
         ``q_suc_std``, ``q_rob_std``, and ``s_w`` (with ``w``). In grid order.
@@ -928,7 +936,7 @@ def landscape_means(
             m.insert(i, col, value)
         out.append(m)
     if not out:
-        cols = ["env", "variant", "sigma", "stream", "n_bounds", "on_boundary"]
+        cols = ["env", "variant", "sigma", "stream", "box", "n_bounds", "on_boundary"]
         cols += ["n_seeds", "q_suc"]
         return pd.DataFrame(columns=[*cols, "q_rob", "q_suc_std", "q_rob_std"])
     return pd.concat(out, ignore_index=True)
@@ -936,14 +944,15 @@ def landscape_means(
 
 def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFrame:
     """Where each quantity of the mean landscape peaks: one record per (env, variant,
-    σ_ε, stream, quantity) for ``q_suc``, ``q_rob`` and (with ``w``) ``s_w``.
+    σ_ε, stream, box, quantity) for ``q_suc``, ``q_rob`` and (with ``w``) ``s_w``.
 
     Args:
         frame: A :func:`landscape` frame (complete units only are read).
         w: Weight of success in S_w (in [0, 1]); ``None``: no S_w peak.
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``peak_of``, the peak
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``box``, ``peak_of``,
+        the peak
         design's coordinates, its mean ``q_suc`` and ``q_rob`` and its
         ``n_bounds``. Of tied designs the first in grid order.
     """
@@ -971,8 +980,8 @@ def landscape_peaks(frame: pd.DataFrame, *, w: float | None = None) -> pd.DataFr
 def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.DataFrame:
     """Per seed, what a landscape says about the box's boundary and about q_rob.
 
-    For each (env, variant, σ_ε, stream, seed) of a :func:`landscape` frame, over its
-    designs' means q_suc(d) and q_rob(d):
+    For each (env, variant, σ_ε, stream, box, seed) of a :func:`landscape` frame, over
+    its designs' means q_suc(d) and q_rob(d):
 
     * ``d_suc`` / ``d_rob``: mean over the designs on the boundary (``on_boundary``)
       minus mean over the designs inside;
@@ -987,12 +996,13 @@ def landscape_seeds(frame: pd.DataFrame, *, complete_only: bool = True) -> pd.Da
         complete_only: Leave out partial units (default).
 
     Returns:
-        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``seed``,
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``box``, ``seed``,
         ``n_designs``, ``n_boundary``,
         ``q_suc``, ``q_rob`` (means over every design), then
         :data:`LANDSCAPE_STATISTICS`.
     """
-    cols = ["env", "variant", "sigma", "stream", "seed", "n_designs", "n_boundary"]
+    cols = ["env", "variant", "sigma", "stream", "box", "seed", "n_designs"]
+    cols += ["n_boundary"]
     cols += ["q_suc", "q_rob"]
     here = frame[frame["complete"]] if complete_only and not frame.empty else frame
     coords = landscape_coordinates(frame)
@@ -1044,7 +1054,7 @@ def landscape_effects(
         complete_only: Leave out partial units (default).
 
     Returns:
-        Per (env, variant, σ_ε, stream, statistic of :data:`LANDSCAPE_STATISTICS`):
+        Per (env, variant, σ_ε, stream, box, statistic of :data:`LANDSCAPE_STATISTICS`):
         ``n`` (seeds with a finite value; a seed whose success is constant over the
         grid has no ``rho``), ``mean`` (``diff``'s mean), ``std``, ``t``, ``p``.
     """
@@ -1055,7 +1065,8 @@ def landscape_effects(
     for key, g in per_seed.groupby(_LANDSCAPE_CELL, sort=False):
         for name in LANDSCAPE_STATISTICS:
             out.append(dict(**_cell(key), statistic=name, **seed_test(g[name])))
-    cols = ["env", "variant", "sigma", "stream", "statistic", "n", "mean", "std"]
+    cols = ["env", "variant", "sigma", "stream", "box", "statistic", "n", "mean"]
+    cols += ["std"]
     cols += ["t", "p"]
     return pd.DataFrame(out, columns=cols)
 
@@ -1068,7 +1079,7 @@ def _one_landscape(frame: pd.DataFrame, name: str) -> None:
     many = cells[(cells > 1).any(axis=1)]
     if len(many):
         raise ValueError(
-            f"{name} must hold one landscape (variant, sigma, stream) per env; "
+            f"{name} must hold one landscape (variant, sigma, stream, box) per env; "
             f"{list(many.index)} have several: select one first"
         )
 
@@ -1106,7 +1117,7 @@ def landscape_cross(
         Columns ``env``, ``seed``, ``n_designs`` (designs in both), ``rho``.
 
     Raises:
-        ValueError: A frame holds more than one landscape (variant, σ_ε, stream) of
+        ValueError: A frame holds more than one landscape (variant, σ_ε, stream, box) of
             an env, or ``x`` or ``y`` is not a measure.
     """
     for name, measure in (("x", x), ("y", y)):

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -280,6 +281,31 @@ def _check_sigma_list(name: str, sigmas: Any) -> tuple[float, ...]:
     return tuple(float(v) for v in values)
 
 
+def _check_box(name: str, box: Any) -> dict[str, tuple[float, float]]:
+    """A sub-box spec: per coordinate name a value or a ``(low, high)`` pair of finite
+    numbers with ``low <= high``, as ``(low, high)`` floats."""
+    if not isinstance(box, Mapping):
+        raise ValueError(f"{name} must map coordinate names to values, got {box!r}")
+    out = {}
+    for coord, spec in box.items():
+        pair = tuple(spec) if isinstance(spec, tuple | list) else (spec, spec)
+        ok = len(pair) == 2 and all(
+            not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+            for v in pair
+        )
+        if not ok:
+            raise ValueError(
+                f"{name}[{coord!r}] must be a finite value or a (low, high) pair, "
+                f"got {spec!r}"
+            )
+        if pair[0] > pair[1]:
+            raise ValueError(
+                f"{name}[{coord!r}] has low {pair[0]} above high {pair[1]}"
+            )
+        out[str(coord)] = (float(pair[0]), float(pair[1]))
+    return out
+
+
 def _check_per_env(name: str, mapping: dict[str, Any], envs: tuple[str, ...]) -> None:
     missing = [e for e in envs if e not in mapping]
     if missing:
@@ -414,6 +440,11 @@ class LandscapeSettings:
         stream: The rollouts' seed stream (``>= 0``; see
             :class:`~codesign.experiments.units.LandscapeUnit`): 0 by default, another
             value for rollouts independent of stream 0's.
+        box: Per env id, a sub-box of its design box: per coordinate name a
+            ``(low, high)`` range (``low == high`` holds the coordinate at one
+            value); an env not listed gets the whole box. The names and bounds are
+            checked against the env's design space when the plan is made
+            (:func:`~codesign.experiments.units.landscape_box`).
     """
 
     grid: dict[str, int] = field(default_factory=lambda: dict(LANDSCAPE_GRID))
@@ -422,8 +453,14 @@ class LandscapeSettings:
     )
     sigmas: dict[str, tuple[float, ...]] = field(default_factory=dict)
     stream: int = 0
+    box: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        object.__setattr__(
+            self,
+            "box",
+            {e: _check_box(f"landscape.box[{e!r}]", b) for e, b in self.box.items()},
+        )
         k = self.stream
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ValueError(f"landscape.stream must be an integer >= 0, got {k!r}")
@@ -710,6 +747,16 @@ class ExperimentConfig:
                 "grid": mine(self.landscape.grid),
                 "rollouts": mine(self.landscape.rollouts),
                 "sigmas": {k: list(v) for k, v in mine(self.landscape.sigmas).items()},
+                **(
+                    {
+                        "box": {
+                            e: {c: list(r) for c, r in b.items()}
+                            for e, b in mine(self.landscape.box).items()
+                        }
+                    }
+                    if self.landscape.box
+                    else {}
+                ),
             },
         }
 
@@ -735,6 +782,7 @@ def experiment_config(
     rollouts: int | None = None,
     stream: int | None = None,
     grid: int | None = None,
+    box: Mapping[str, float | tuple[float, float]] | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -760,6 +808,10 @@ def experiment_config(
             instead of the preset's (:data:`LANDSCAPE_GRID`; >= 2). A unit file
             records its grid, so a grid other than an existing file's goes to
             another stream (or ``root``).
+        box: ``landscape`` only: a sub-box of the design box for every env, per
+            coordinate name a value (held there) or a ``(low, high)`` range; the
+            grid spans it instead of the whole box, and its files are keyed by it
+            (``-box-<label>``).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -834,6 +886,14 @@ def experiment_config(
         if kind != "landscape":
             raise ValueError(f"grid applies to kind landscape, not {kind!r}")
         landscape = dataclasses.replace(landscape, grid=dict.fromkeys(env_ids, grid))
+    if box is not None:
+        if kind != "landscape":
+            raise ValueError(f"box applies to kind landscape, not {kind!r}")
+        if not box:
+            raise ValueError("box is empty; give at least one coordinate")
+        landscape = dataclasses.replace(
+            landscape, box={e: _check_box("box", box) for e in env_ids}
+        )
     return ExperimentConfig(
         kind=kind,
         preset=preset,

@@ -562,7 +562,8 @@ def plot_landscape(
             design marked many times is one ring).
 
     Raises:
-        ValueError: The frame holds several envs, variants, σ_ε or streams, ``x`` /
+        ValueError: The frame holds several envs, variants, σ_ε, streams or boxes,
+            ``x`` /
             ``y`` is not a coordinate, or ``w`` is outside [0, 1].
     """
     if w is not None and not 0.0 <= float(w) <= 1.0:
@@ -572,15 +573,17 @@ def plot_landscape(
         fig, axes = _subplots(1, 1, (6, 2.5))
         _no_data(axes[0][0], "no complete landscape")
         return _save(fig, path)
-    for col in ("env", "variant", "sigma", "stream"):
+    for col in ("env", "variant", "sigma", "stream", "box"):
         found = sorted(set(here[col].round(6) if col == "sigma" else here[col]))
         if len(found) != 1:
             raise ValueError(f"plot_landscape draws one {col} at a time, got {found}")
     env, variant = here["env"].iloc[0], here["variant"].iloc[0]
     sigma = float(here["sigma"].iloc[0])
     coords = analysis.landscape_coordinates(here)
-    x = x if x is not None else coords[0]
-    y = y if y is not None else (coords[1] if len(coords) > 1 else None)
+    # By default the coordinates the grid varies (a sub-box may hold one fixed).
+    varying = [c for c in coords if here[c].nunique() > 1] or coords
+    x = x if x is not None else varying[0]
+    y = y if y is not None else (varying[1] if len(varying) > 1 else None)
     for c in (x, y):
         if c is not None and c not in coords:
             raise ValueError(f"{c!r} is not a design coordinate of {env}: {coords}")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import collections
 import logging
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,9 +32,11 @@ from codesign.experiments.config import (
     RETEST_KINDS,
     ExperimentConfig,
     experiment_config,
+    short_name,
 )
 from codesign.experiments.units import (
     DesignUnit,
+    LandscapeBox,
     LandscapeUnit,
     RetestUnit,
     StressUnit,
@@ -41,6 +44,7 @@ from codesign.experiments.units import (
     TrainUnit,
     Unit,
     UnitConfigError,
+    landscape_box,
     train_key,
 )
 
@@ -239,6 +243,7 @@ def plan_experiment(
     rollouts: int | None = None,
     stream: int | None = None,
     grid: int | None = None,
+    box: Mapping[str, float | tuple[float, float]] | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -246,8 +251,8 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid: See
-            :func:`~codesign.experiments.config.experiment_config`.
+        preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box:
+            See :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
         The plan: fig5 has training units; fig6 adds a point per σ_ε on each trained
@@ -263,7 +268,7 @@ def plan_experiment(
         training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
-        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream, grid)
+        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box)
         if any(a is not None for a in picked):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
@@ -279,6 +284,7 @@ def plan_experiment(
             rollouts=rollouts,
             stream=stream,
             grid=grid,
+            box=box,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -304,6 +310,15 @@ def plan_experiment(
                         )
     elif config.kind == "landscape":
         for env_id in config.envs:
+            sub: LandscapeBox = ()
+            if config.landscape.box.get(env_id):
+                from codesign.envs import env_class
+
+                space = env_class(env_id).design_space
+                try:
+                    sub = landscape_box(space, config.landscape.box[env_id])
+                except ValueError as exc:
+                    raise ValueError(f"{short_name(env_id)}: {exc}") from None
             for variant in config.variants:
                 for seed in config.seeds:
                     tkey = train_key(env_id, variant, seed)
@@ -318,6 +333,7 @@ def plan_experiment(
                             train_frames=train[tkey].ppo.total_frames,
                             sigma=sigma,
                             stream=config.landscape.stream,
+                            box=sub,
                         )
                         for sigma in config.landscape.sigmas_of(env_id)
                     ]
@@ -513,6 +529,7 @@ def run_experiment(
     rollouts: int | None = None,
     stream: int | None = None,
     grid: int | None = None,
+    box: Mapping[str, float | tuple[float, float]] | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -525,8 +542,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas, rollouts, stream, grid: Narrow the
-            preset's selections
+        envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box: Narrow
+            the preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool) or ``"ray"``.
@@ -562,6 +579,7 @@ def run_experiment(
         rollouts=rollouts,
         stream=stream,
         grid=grid,
+        box=box,
     )
     config = plan.config
     root_path = Path(root).resolve()

@@ -27,6 +27,7 @@ import math
 import os
 import shutil
 from abc import ABC, abstractmethod
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -43,6 +44,7 @@ __all__ = [
     "LANDSCAPE_STREAM_STRIDE",
     "RETEST_SEED_OFFSET",
     "DesignUnit",
+    "LandscapeBox",
     "LandscapeUnit",
     "RetestUnit",
     "State",
@@ -51,7 +53,9 @@ __all__ = [
     "TrainUnit",
     "Unit",
     "UnitConfigError",
+    "box_label",
     "git_revision",
+    "landscape_box",
     "landscape_grid",
     "pair_rollouts",
     "train_key",
@@ -840,30 +844,130 @@ LANDSCAPE_SIGMA_PROTOCOL = (
 )
 
 
-def landscape_grid(design_space: Any, points: int) -> list[list[float]]:
+#: A landscape's sub-box of the design box: ``(name, low, high)`` per restricted
+#: coordinate, in the design space's order (``low == high`` holds the coordinate at
+#: one value); ``()`` is the whole box.
+LandscapeBox = tuple[tuple[str, float, float], ...]
+
+
+def _num(v: float) -> str:
+    """A float as short text that reads back as the same float."""
+    s = f"{v:g}"
+    return s if float(s) == v else repr(v)
+
+
+def box_label(box: LandscapeBox | Iterable[Iterable[Any]]) -> str:
+    """The text of a sub-box: ``"l6=0.06,kappa=15..30"`` (``""`` for the whole box);
+    it ends the unit's key, so two boxes never share a file."""
+    parts = []
+    for name, low, high in box:
+        lo, hi = float(low), float(high)
+        parts.append(
+            f"{name}={_num(lo)}" if lo == hi else f"{name}={_num(lo)}..{_num(hi)}"
+        )
+    return ",".join(parts)
+
+
+def landscape_box(
+    design_space: Any, box: Mapping[str, Any] | LandscapeBox | None
+) -> LandscapeBox:
+    """Check a sub-box against a design space and put it in canonical form.
+
+    Args:
+        design_space: The env's :class:`~codesign.spaces.DesignSpace`.
+        box: Per coordinate name, a value (the coordinate held there) or a
+            ``(low, high)`` range, each inside the coordinate's bounds; or a
+            :data:`LandscapeBox`; ``None`` or empty: the whole box.
+
+    Returns:
+        The :data:`LandscapeBox`, in the space's coordinate order, leaving out a
+        coordinate given its full range.
+
+    Raises:
+        ValueError: An unknown coordinate (the message lists the names), a value
+            that is not finite, a range with ``low > high``, or one outside the
+            coordinate's bounds.
+    """
+    if not box:
+        return ()
+    items = (
+        list(box.items())
+        if isinstance(box, Mapping)
+        else [(b[0], (b[1], b[2])) for b in box]
+    )
+    params = {p.name: p for p in design_space.parameters}
+    ranges: dict[str, tuple[float, float]] = {}
+    for name, spec in items:
+        if name not in params:
+            raise ValueError(f"box coordinate {name!r} is not one of {list(params)}")
+        if name in ranges:
+            raise ValueError(f"box coordinate {name!r} is given twice")
+        pair = spec if isinstance(spec, tuple | list) else (spec, spec)
+        if len(pair) != 2:
+            raise ValueError(
+                f"box[{name!r}] must be a value or a (low, high) pair, got {spec!r}"
+            )
+        for v in pair:
+            if isinstance(v, bool) or not isinstance(v, int | float):
+                raise ValueError(f"box[{name!r}] must hold numbers, got {spec!r}")
+        lo, hi = float(pair[0]), float(pair[1])
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ValueError(f"box[{name!r}] must be finite, got {spec!r}")
+        if lo > hi:
+            raise ValueError(f"box[{name!r}] has low {lo} above high {hi}")
+        p = params[name]
+        if lo < float(p.low) or hi > float(p.high):
+            raise ValueError(
+                f"box[{name!r}] = {_num(lo)}..{_num(hi)} leaves the coordinate's "
+                f"bounds {_num(float(p.low))}..{_num(float(p.high))}"
+            )
+        ranges[name] = (lo, hi)
+    return tuple(
+        (p.name, *ranges[p.name])
+        for p in design_space.parameters
+        if p.name in ranges and ranges[p.name] != (float(p.low), float(p.high))
+    )
+
+
+def _grid_axes(design_space: Any, points: int, box: LandscapeBox) -> list[Any]:
+    import numpy as np
+
+    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    sub = {name: (lo, hi) for name, lo, hi in landscape_box(design_space, box)}
+    axes = []
+    for p in design_space.parameters:
+        lo, hi = sub.get(p.name, (float(p.low), float(p.high)))
+        axes.append(np.array([lo]) if lo == hi else np.linspace(lo, hi, points))
+    count = math.prod(len(a) for a in axes)
+    if count > LANDSCAPE_MAX_DESIGNS:
+        raise ValueError(
+            f"a grid of {points} points on each of {len(axes)} coordinates holds "
+            f"{count} designs, more than {LANDSCAPE_MAX_DESIGNS}; use fewer points"
+        )
+    return axes
+
+
+def landscape_grid(
+    design_space: Any, points: int, box: LandscapeBox | Mapping[str, Any] = ()
+) -> list[list[float]]:
     """Every combination of ``points`` equally spaced values per coordinate of a
     design box, both bounds included, the last coordinate varying fastest, less the
     combinations that violate one of the space's constraints (Panda UPush's
     ``segments_do_not_cross``: no rollout can be made of them).
 
+    ``box`` (:func:`landscape_box`) narrows the grid to a sub-box: a coordinate
+    given a range spans it with ``points`` values, one given a single value is held
+    there (one value, not ``points``).
+
     Raises:
-        ValueError: ``points`` below 2, or more than
-            :data:`~codesign.experiments.config.LANDSCAPE_MAX_DESIGNS` designs.
+        ValueError: ``points`` below 2, more than
+            :data:`~codesign.experiments.config.LANDSCAPE_MAX_DESIGNS` designs, or a
+            bad ``box``.
     """
     import itertools
 
-    import numpy as np
-
-    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
-        raise ValueError(f"points must be an integer >= 2, got {points!r}")
-    params = list(design_space.parameters)
-    count = points ** len(params)
-    if count > LANDSCAPE_MAX_DESIGNS:
-        raise ValueError(
-            f"a grid of {points} points on each of {len(params)} coordinates holds "
-            f"{count} designs, more than {LANDSCAPE_MAX_DESIGNS}; use fewer points"
-        )
-    axes = [np.linspace(float(p.low), float(p.high), points) for p in params]
+    axes = _grid_axes(design_space, points, landscape_box(design_space, box))
     grid = ([float(v) for v in combo] for combo in itertools.product(*axes))
     return [d for d in grid if design_space.contains(d)]
 
@@ -886,7 +990,12 @@ class LandscapeUnit(Unit):
     (the same stratified tasks, other initial states and disturbances) on the seed
     stream ``seed + LANDSCAPE_SEED_OFFSET + k * LANDSCAPE_STREAM_STRIDE``, still
     common to every design, so two streams of the same grid are independent
-    measurements of it; the file gains ``-stream<k>``. Actions are deterministic,
+    measurements of it; the file gains ``-stream<k>``. A ``box``
+    (:func:`landscape_box`) narrows the grid to a sub-box of the design box; the
+    file gains ``-box-<label>`` (:func:`box_label`, e.g. ``-box-l6=0.06``). A design
+    two landscapes of one stream share gets the same rollouts in both (they are
+    seeded by the stream, not by the design's place in the grid). Actions are
+    deterministic,
     q_rob is computed per rollout. The file is written after every design; a rerun
     tests only the designs missing.
 
@@ -902,6 +1011,8 @@ class LandscapeUnit(Unit):
         sigma: σ_ε of the rollouts (``>= 0``); ``None``: the env's default.
         stream: The rollouts' seed stream (``>= 0``; 0, the default, is the one
             every landscape had before streams existed).
+        box: The sub-box (:data:`LandscapeBox`, as :func:`landscape_box` returns
+            it for the env's design space); ``()``, the default, is the whole box.
     """
 
     env_id: str
@@ -913,6 +1024,7 @@ class LandscapeUnit(Unit):
     train_frames: int
     sigma: float | None = field(default=None, kw_only=True)
     stream: int = field(default=0, kw_only=True)
+    box: LandscapeBox = field(default=(), kw_only=True)
 
     def __post_init__(self) -> None:
         g = self.grid
@@ -930,6 +1042,13 @@ class LandscapeUnit(Unit):
         k = self.stream
         if isinstance(k, bool) or not isinstance(k, int) or k < 0:
             raise ValueError(f"stream must be an integer >= 0, got {k!r}")
+        box = []
+        for entry in self.box:
+            name, lo, hi = entry  # (name, low, high)
+            if not isinstance(name, str) or float(lo) > float(hi):
+                raise ValueError(f"box entries are (name, low, high), got {entry!r}")
+            box.append((name, float(lo), float(hi)))
+        object.__setattr__(self, "box", tuple(box))
 
     @property
     def evaluator_seed(self) -> int:
@@ -944,6 +1063,8 @@ class LandscapeUnit(Unit):
             cell += f"-sigma{self.sigma:.2f}"
         if self.stream:
             cell += f"-stream{self.stream}"
+        if self.box:
+            cell += f"-box-{box_label(self.box)}"
         return f"landscape/{env}/{cell}/seed{self.seed}"
 
     @property
@@ -974,6 +1095,7 @@ class LandscapeUnit(Unit):
                     else {"sigma": self.sigma, "protocol": LANDSCAPE_SIGMA_PROTOCOL}
                 ),
                 **({"stream": self.stream} if self.stream else {}),
+                **({"box": [list(b) for b in self.box]} if self.box else {}),
             }
         )
 
@@ -988,12 +1110,20 @@ class LandscapeUnit(Unit):
 
         import torch
 
+        from codesign.envs import env_class
         from codesign.policy import PolicyEvaluator
 
         t0 = time.perf_counter()
         stored = self._checked(self.path(root))
         if stored is not None and stored.get("complete"):
             return False
+        box = landscape_box(env_class(self.env_id).design_space, self.box)
+        if box != self.box:  # the plan's boxes are canonical; its key would differ
+            raise ValueError(
+                f"{self.key}: box {box_label(self.box)!r} is not canonical for "
+                f"{self.env_id}'s design space (landscape_box gives "
+                f"{box_label(box)!r})"
+            )
         policy = _load_policy(root, self.train_key, self.env_id)
         evaluator = PolicyEvaluator(
             policy,
@@ -1005,7 +1135,8 @@ class LandscapeUnit(Unit):
             robustness=True,
         )
         space = evaluator.design_space
-        designs = landscape_grid(space, self.grid)
+        designs = landscape_grid(space, self.grid, self.box)
+        cells = math.prod(len(a) for a in _grid_axes(space, self.grid, self.box))
         done: dict[tuple[float, ...], dict[str, Any]] = {
             tuple(d["design"]): d for d in (stored or {}).get("designs", [])
         }
@@ -1020,7 +1151,7 @@ class LandscapeUnit(Unit):
                 sigma=evaluator.sigma,
                 parameters=parameters,
                 # Grid points outside the space's constraints (not rolled out).
-                infeasible=self.grid ** len(parameters) - len(designs),
+                infeasible=cells - len(designs),
                 designs=[done[tuple(d)] for d in designs if tuple(d) in done],
                 wall_time_s=round(
                     float((stored or {}).get("wall_time_s", 0.0))

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from codesign.bo import IterationRecord, OptimizationResult
+from codesign.experiments.units import box_label
 from codesign.policy.trainer import LOG_FIELDS
 
 # Test success of d_i* per iteration, per (row, seed), VPush. 12 iterations each.
@@ -188,13 +189,16 @@ def write_landscape(
     complete: bool = True,
     sigma: float | None = None,
     stream: int = 0,
+    box: Sequence[tuple[str, float, float]] = (),
 ) -> Path:
     """A ``landscape/<env>/<variant>[-sigma<σ>][-stream<k>]/seed<k>.json`` as
     :class:`~codesign.experiments.units.LandscapeUnit` writes it: per design its
     coordinates and per-rollout successes and q_rob (``sigma``: a unit that set its
-    σ_ε; ``None``: the env's default, recorded as 0.1; ``stream``: its seed stream)."""
+    σ_ε; ``None``: the env's default, recorded as 0.1; ``stream``: its seed stream;
+    ``box``: its sub-box, as ``(name, low, high)``)."""
     cell = variant if sigma is None else f"{variant}-sigma{sigma:.2f}"
     cell += f"-stream{stream}" if stream else ""
+    cell += f"-box-{box_label(box)}" if box else ""
     path = root / "landscape" / env / cell / f"seed{seed}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     recs = [
@@ -212,6 +216,8 @@ def write_landscape(
         unit["sigma"] = sigma
     if stream:
         unit["stream"] = stream
+    if box:
+        unit["box"] = [list(b) for b in box]
     data = dict(
         unit=unit,
         complete=complete,

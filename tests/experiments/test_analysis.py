@@ -932,3 +932,42 @@ def test_landscape_cross_by_hand(tmp_path: Path) -> None:
     assert got["p"] == pytest.approx(ref.pvalue)
     assert got["std"] == pytest.approx(np.std([0.5, -0.25, 1.0], ddof=1))
     assert math.isnan(analysis.seed_test([0.3])["p"])
+
+
+def test_landscape_of_a_sub_box_is_a_cell_of_its_own(tmp_path: Path) -> None:
+    # A sub-box landscape on the same stream as the whole box's: a cell of its own
+    # (never pooled with it), labelled by its box; its designs all sit on the l6
+    # bound it holds, and it pairs with the whole box's on the designs both hold.
+    ones, half = [True] * 4, [True, True, False, False]
+    write_landscape(tmp_path, 0, _scoop_grid3((ones, 0.2), (half, 0.8), (ones, 0.5)))
+    line = [
+        ([0.06, k], suc, [rob] * 4)
+        for k, suc, rob in [
+            (0.0, half, 0.8),
+            (7.5, ones, 0.6),
+            (15.0, ones, 0.5),
+            (22.5, half, 0.3),
+            (30.0, half, 0.1),
+        ]
+    ]
+    write_landscape(tmp_path, 0, line, box=[("l6", 0.06, 0.06)])
+    frame = analysis.landscape(tmp_path)
+    assert frame.groupby("box").size().to_dict() == {"": 9, "l6=0.06": 5}
+    sub = frame[frame["box"] == "l6=0.06"]
+    assert sub["n_bounds"].tolist() == [2, 1, 1, 1, 2]  # l6 = 0.06 is a bound
+    assert sub["kappa"].tolist() == [0.0, 7.5, 15.0, 22.5, 30.0]
+    per = analysis.landscape_seeds(frame).set_index("box")
+    assert per.loc["", "n_designs"] == 9 and per.loc["l6=0.06", "n_designs"] == 5
+    # q_rob 0.8 0.6 0.5 0.3 0.1 against success 0.5 1 1 0.5 0.5: Spearman by hand.
+    ref = stats.spearmanr([0.8, 0.6, 0.5, 0.3, 0.1], [0.5, 1, 1, 0.5, 0.5]).statistic
+    assert per.loc["l6=0.06", "rho"] == pytest.approx(ref)
+    means = analysis.landscape_means(frame)
+    assert means.groupby("box").size().to_dict() == {"": 9, "l6=0.06": 5}
+    with pytest.raises(ValueError, match="stream, box"):
+        analysis.landscape_cross(frame, sub)
+    whole = frame[frame["box"] == ""]
+    # Shared designs (0.06, 0), (0.06, 15), (0.06, 30): whole-box q_rob 0.8 0.5 0.8
+    # (corner, edge, corner) against the line's success 0.5 1 0.5.
+    cross = analysis.landscape_cross(whole, sub)
+    assert cross["n_designs"].tolist() == [3]
+    assert cross["rho"].iloc[0] == pytest.approx(-1.0)

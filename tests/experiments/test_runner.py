@@ -34,6 +34,7 @@ from codesign.experiments.units import (
     LandscapeUnit,
     RetestUnit,
     StressUnit,
+    box_label,
     landscape_grid,
 )
 from codesign.policy import PolicyEvaluator
@@ -407,6 +408,20 @@ def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> 
     assert [d["robustness"] for d in st["designs"]] != [
         d["robustness"] for d in data["designs"]
     ]
+    # A sub-box on stream 0: its own file; a design it shares with the whole box's
+    # grid gets the same rollouts (seeded by the stream, not the grid).
+    lo = float(p.low)
+    half = LandscapeUnit(**{**unit.__dict__, "box": ((p.name, lo, mid),)})
+    assert half.run(copy) is True
+    assert half.path(copy).parent.name == f"rob1-pert1-box-{box_label(half.box)}"
+    hb = json.loads(half.path(copy).read_text())
+    assert hb["unit"]["box"] == [[p.name, lo, mid]] and hb["infeasible"] == 0
+    got = [d["design"][0] for d in hb["designs"]]
+    assert got == pytest.approx([lo, (lo + mid) / 2, mid])
+    for i, j in ((0, 0), (2, 1)):
+        assert hb["designs"][i]["successes"] == data["designs"][j]["successes"]
+        assert hb["designs"][i]["robustness"] == data["designs"][j]["robustness"]
+    assert unit.state(copy) == "complete"  # the whole box's file is untouched
     for bad in ({"grid": 1}, {"n": 0}, {"grid": True}, {"stream": -1}):
         with pytest.raises(ValueError):
             LandscapeUnit(**{**unit.__dict__, **bad})
@@ -615,6 +630,21 @@ def test_dry_run_plans_a_landscape_grid(
     assert unit["unit"]["grid"] == 3 and unit["unit"]["stream"] == 2
     assert main(["experiment", "fig6", "--grid", "3", "--dry-run"]) == 2
     assert "grid applies to kind landscape" in capsys.readouterr().err
+    # --box: a sub-box, keyed by it; a bad spec is a one-line error.
+    box = ["--box", "l6=0.06", "kappa=15:30", "--root", str(tmp_path)]
+    assert main([*args, *box, "--dry-run"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    (unit,) = [u for u in plan["units"] if u["key"].startswith("landscape/")]
+    assert unit["key"].endswith("-stream2-box-l6=0.06,kappa=15..30/seed0")
+    assert unit["unit"]["box"] == [["l6", 0.06, 0.06], ["kappa", 15.0, 30.0]]
+    for bad, says in [
+        (["l6"], "write NAME=VALUE or NAME=LOW:HIGH"),
+        (["l6=a"], "write NAME=VALUE or NAME=LOW:HIGH"),
+        (["l6=0.05", "l6=0.06"], "gives 'l6' twice"),
+        (["l6=0.9"], "Scoop: box['l6'] = 0.9..0.9 leaves"),
+    ]:
+        assert main([*args, "--box", *bad, "--dry-run"]) == 2
+        assert says in capsys.readouterr().err
 
 
 def test_results_of_another_config_are_refused(tree: dict, tmp_path: Path) -> None:

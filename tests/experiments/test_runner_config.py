@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from codesign.envs import env_class
 from codesign.experiments import (
     FIG6_SIGMAS,
     STRESS_SIGMAS,
@@ -25,7 +26,12 @@ from codesign.experiments import (
     plan_experiment,
 )
 from codesign.experiments.design import PAPER_SETTINGS
-from codesign.experiments.units import UnitConfigError
+from codesign.experiments.units import (
+    UnitConfigError,
+    box_label,
+    landscape_box,
+    landscape_grid,
+)
 
 
 @pytest.mark.parametrize(
@@ -396,3 +402,68 @@ def test_landscape_grid_choice(tmp_path: Path) -> None:
     assert seven.state(tmp_path) == "complete"
     with pytest.raises(UnitConfigError, match="grid"):
         maps[0].state(tmp_path)
+
+
+def test_landscape_sub_box(tmp_path: Path) -> None:
+    # --box narrows the grid to a sub-box: a coordinate held at one value, another
+    # spanning a range with the grid's points; its files are keyed by the box.
+    space = env_class("codesign/Scoop-v0").design_space  # l6 0.03..0.06, kappa 0..30
+    line = landscape_grid(space, 7, {"l6": 0.06})
+    assert line == [[0.06, k] for k in (0.0, 5.0, 10.0, 15.0, 20.0, 25.0, 30.0)]
+    corner = landscape_grid(space, 3, {"l6": (0.045, 0.06), "kappa": (15, 30)})
+    assert corner == [[a, b] for a in (0.045, 0.0525, 0.06) for b in (15, 22.5, 30)]
+    # Canonical: the space's order, floats, a full range left out.
+    box = landscape_box(space, {"kappa": (15, 30), "l6": 0.06})
+    assert box == (("l6", 0.06, 0.06), ("kappa", 15.0, 30.0))
+    assert box_label(box) == "l6=0.06,kappa=15..30"
+    assert landscape_box(space, {"kappa": (0, 30)}) == ()
+    assert landscape_grid(space, 3, {"kappa": (0.0, 30.0)}) == landscape_grid(space, 3)
+    assert box_label((("x", 0.1 + 0.2, 1.0),)) == "x=0.30000000000000004..1"
+    for bad, match in [
+        ({"l7": 0.05}, r"not one of \['l6', 'kappa'\]"),
+        ({"l6": 0.07}, "leaves the coordinate's bounds 0.03..0.06"),
+        ({"kappa": (20, 10)}, "low 20.0 above high 10.0"),
+        ({"kappa": (0, 10, 20)}, "a value or a"),
+        ({"kappa": float("nan")}, "finite"),
+        ({"kappa": "10"}, "numbers"),
+    ]:
+        with pytest.raises(ValueError, match=match):
+            landscape_box(space, bad)
+    plan = plan_experiment(
+        "landscape",
+        "paper",
+        envs=["Scoop"],
+        seeds=[0],
+        variants=["rob1-pert1"],
+        sigmas=[0.6],
+        grid=7,
+        stream=5,
+        box={"l6": 0.06},
+    )
+    (unit,) = [u for u in plan.units if isinstance(u, LandscapeUnit)]
+    assert unit.box == (("l6", 0.06, 0.06),)
+    assert unit.key == "landscape/Scoop/rob1-pert1-sigma0.60-stream5-box-l6=0.06/seed0"
+    assert unit.describe()["box"] == [["l6", 0.06, 0.06]]
+    assert "box" not in LandscapeUnit(**{**unit.__dict__, "box": ()}).describe()
+    assert plan.config.to_dict()["landscape"]["box"] == {
+        "codesign/Scoop-v0": {"l6": [0.06, 0.06]}
+    }
+    assert experiment_config("landscape").landscape.box == {}
+    assert "box" not in experiment_config("landscape").to_dict()["landscape"]
+    # Checked against the env's space when the plan is made; the kind and the
+    # spec's form when the config is.
+    with pytest.raises(ValueError, match="Scoop: box coordinate 'w'"):
+        plan_experiment("landscape", envs=["Scoop"], box={"w": 0.1})
+    with pytest.raises(ValueError, match="box applies to kind landscape"):
+        experiment_config("fig6", box={"l6": 0.06})
+    with pytest.raises(ValueError, match="box is empty"):
+        experiment_config("landscape", box={})
+    with pytest.raises(ValueError, match=r"landscape.box\['codesign/Scoop-v0'\]"):
+        LandscapeSettings(box={"codesign/Scoop-v0": {"l6": (0.06, 0.05)}})
+    with pytest.raises(ValueError, match="box entries"):
+        LandscapeUnit(**{**unit.__dict__, "box": (("l6", 0.06, 0.05),)})
+    # A unit whose box is not the canonical one for its space is refused at run
+    # time, before any rollout (its key would not be the plan's).
+    odd = LandscapeUnit(**{**unit.__dict__, "box": (("kappa", 0.0, 30.0),)})
+    with pytest.raises(ValueError, match="not canonical"):
+        odd.run(tmp_path)
