@@ -102,6 +102,7 @@ __all__ = [
     "landscape_means",
     "landscape_peaks",
     "landscape_seeds",
+    "landscape_trend",
     "load_table1_runs",
     "n_roll",
     "n_roll_summary",
@@ -1152,6 +1153,53 @@ def landscape_cross(
             )
         )
     return pd.DataFrame(out, columns=["env", "seed", "n_designs", "rho"])
+
+
+def landscape_trend(
+    frame: pd.DataFrame,
+    along: str,
+    *,
+    y: str = "q_suc",
+    complete_only: bool = True,
+) -> pd.DataFrame:
+    """Per seed, Spearman's ρ of a measure against one design coordinate: does the
+    measure rise or fall along it (say success along κ on a line of a sub-box)?
+
+    Args:
+        frame: A :func:`landscape` frame (any number of landscapes: one record per
+            landscape and seed).
+        along: The design coordinate.
+        y: ``"q_suc"`` (default) or ``"q_rob"``.
+        complete_only: Leave out partial units (default).
+
+    Returns:
+        Columns ``env``, ``variant``, ``sigma``, ``stream``, ``box``, ``seed``,
+        ``n_designs``, ``rho`` (average ranks for ties; NaN with fewer than three
+        designs, or the coordinate or the measure constant).
+
+    Raises:
+        ValueError: ``along`` is not a coordinate of the frame, or ``y`` is not a
+            measure.
+    """
+    if y not in _LANDSCAPE_MEASURES:
+        raise ValueError(f"y must be one of {list(_LANDSCAPE_MEASURES)}, got {y!r}")
+    coords = landscape_coordinates(frame)
+    if along not in coords:
+        raise ValueError(f"{along!r} is not a design coordinate: {coords}")
+    here = frame[frame["complete"]] if complete_only and not frame.empty else frame
+    out = []
+    for (*key, seed), g in here.groupby([*_LANDSCAPE_CELL, "seed"], sort=False):
+        u, v = g[along].to_numpy(float), g[y].to_numpy(float)
+        ok = len(g) > 2 and np.ptp(u) > 0 and np.ptp(v) > 0
+        out.append(
+            dict(
+                **_cell(tuple(key)),
+                seed=int(seed),
+                n_designs=len(g),
+                rho=float(stats.spearmanr(u, v).statistic) if ok else math.nan,
+            )
+        )
+    return pd.DataFrame(out, columns=[*_LANDSCAPE_CELL, "seed", "n_designs", "rho"])
 
 
 def seed_test(values: Iterable[float]) -> dict[str, float]:

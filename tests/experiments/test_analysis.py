@@ -971,3 +971,46 @@ def test_landscape_of_a_sub_box_is_a_cell_of_its_own(tmp_path: Path) -> None:
     cross = analysis.landscape_cross(whole, sub)
     assert cross["n_designs"].tolist() == [3]
     assert cross["rho"].iloc[0] == pytest.approx(-1.0)
+
+
+def test_landscape_trend_by_hand(tmp_path: Path) -> None:
+    # Success along kappa on a line of the box: 1, 1, 0.5, 0.5, 0 -> falls; seed 1
+    # constant (no rho); seed 2 partial (left out unless asked for).
+    ones, half, none = [True] * 4, [True, True, False, False], [False] * 4
+    kappas = (0.0, 7.5, 15.0, 22.5, 30.0)
+    box = [("l6", 0.06, 0.06)]
+    falls = [ones, ones, half, half, none]
+    write_landscape(
+        tmp_path,
+        0,
+        [
+            ([0.06, k], s, [r] * 4)
+            for k, s, r in zip(kappas, falls, (1, 2, 3, 4, 5), strict=True)
+        ],
+        box=box,
+    )
+    write_landscape(
+        tmp_path, 1, [([0.06, k], ones, [0.5] * 4) for k in kappas], box=box
+    )
+    write_landscape(
+        tmp_path,
+        2,
+        [([0.06, k], ones, [0.5] * 4) for k in kappas[:2]],
+        box=box,
+        complete=False,
+    )
+    frame = analysis.landscape(tmp_path)
+    got = analysis.landscape_trend(frame, "kappa").set_index("seed")
+    assert list(got.index) == [0, 1] and set(got["box"]) == {"l6=0.06"}
+    ref = stats.spearmanr(kappas, [1, 1, 0.5, 0.5, 0]).statistic
+    assert got.loc[0, "rho"] == pytest.approx(ref) and ref < -0.9
+    assert got.loc[0, "n_designs"] == 5 and math.isnan(got.loc[1, "rho"])
+    rob = analysis.landscape_trend(frame, "kappa", y="q_rob").set_index("seed")
+    assert rob.loc[0, "rho"] == pytest.approx(1.0)
+    # Along the held coordinate there is no trend to read.
+    assert analysis.landscape_trend(frame, "l6")["rho"].isna().all()
+    assert len(analysis.landscape_trend(frame, "kappa", complete_only=False)) == 3
+    with pytest.raises(ValueError, match="not a design coordinate"):
+        analysis.landscape_trend(frame, "width")
+    with pytest.raises(ValueError, match="y must be one of"):
+        analysis.landscape_trend(frame, "kappa", y="s_w")
