@@ -260,3 +260,32 @@ def test_plot_landscape(tmp_path: Path) -> None:
             {"mixed": (pd.concat([frame, frame.assign(sigma=0.6)]), frame)},
             tmp_path / "c.png",
         )
+
+
+def test_plot_landscape_of_a_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A sub-box holding l6 at one value is a line along kappa: by default drawn as
+    # curves over kappa (the coordinate the grid varies), not as a 1-column map.
+    line = [([0.06, k], [True, k < 20], [k / 30] * 2) for k in (0.0, 10.0, 20.0, 30.0)]
+    for seed in (0, 1):
+        write_landscape(tmp_path, seed, line, box=[("l6", 0.06, 0.06)])
+    frame = analysis.landscape(tmp_path)
+    drawn = []
+    real = figures._subplots
+
+    def spy(*args: object) -> object:
+        fig, axes = real(*args)  # type: ignore[arg-type]
+        drawn.append(axes)
+        return fig, axes
+
+    monkeypatch.setattr(figures, "_subplots", spy)
+    _png_ok(figures.plot_landscape(frame, tmp_path / "line.png"))
+    (axes,) = drawn
+    assert [ax.get_xlabel() for ax in axes[0]] == ["kappa", "kappa"]
+    xs, ys = axes[0][0].lines[0].get_data()
+    assert list(xs) == [0.0, 10.0, 20.0, 30.0] and list(ys) == [1.0, 1.0, 0.5, 0.5]
+    with pytest.raises(ValueError, match="one box at a time"):
+        figures.plot_landscape(
+            pd.concat([frame, frame.assign(box="")]), tmp_path / "x.png"
+        )
