@@ -941,8 +941,9 @@ def _grid_axes(design_space: Any, points: int, box: LandscapeBox) -> list[Any]:
         axes.append(np.array([lo]) if lo == hi else np.linspace(lo, hi, points))
     count = math.prod(len(a) for a in axes)
     if count > LANDSCAPE_MAX_DESIGNS:
+        free = sum(len(a) > 1 for a in axes)  # a held coordinate has one value
         raise ValueError(
-            f"a grid of {points} points on each of {len(axes)} coordinates holds "
+            f"a grid of {points} points on each of {free} coordinates holds "
             f"{count} designs, more than {LANDSCAPE_MAX_DESIGNS}; use fewer points"
         )
     return axes

@@ -419,6 +419,14 @@ def test_landscape_sub_box(tmp_path: Path) -> None:
     assert landscape_box(space, {"kappa": (0, 30)}) == ()
     assert landscape_grid(space, 3, {"kappa": (0.0, 30.0)}) == landscape_grid(space, 3)
     assert box_label((("x", 0.1 + 0.2, 1.0),)) == "x=0.30000000000000004..1"
+    # The design cap counts the coordinates the box leaves free: Catch's 5 at 5
+    # points is refused, with one held it is 5 ** 4 = 625 designs.
+    catch = env_class("codesign/Catch-v0").design_space
+    with pytest.raises(ValueError, match="5 points on each of 5 coordinates"):
+        landscape_grid(catch, 5)
+    first = catch.parameters[0]
+    held = landscape_grid(catch, 5, {first.name: float(first.low)})
+    assert len(held) == 625 and {d[0] for d in held} == {float(first.low)}
     for bad, match in [
         ({"l7": 0.05}, r"not one of \['l6', 'kappa'\]"),
         ({"l6": 0.07}, "leaves the coordinate's bounds 0.03..0.06"),
