@@ -41,6 +41,7 @@ if TYPE_CHECKING:
         n_roll_summary,
         stress_cells,
         stress_seeds,
+        strong_vs_training,
         table1,
     )
     from codesign.experiments.config import (
@@ -50,6 +51,8 @@ if TYPE_CHECKING:
         FIG7_ROWS,
         LANDSCAPE_GRID,
         STRESS_SIGMAS,
+        STRONG_ROWS,
+        STRONG_SIGMAS,
         TABLE1_ROWS,
         VARIANTS,
         DesignSettings,
@@ -124,6 +127,8 @@ _LAZY: dict[str, str] = {
     "PolicyDesignProblem": "codesign.experiments.design",
     "RetestUnit": "codesign.experiments.units",
     "STRESS_SIGMAS": "codesign.experiments.config",
+    "STRONG_ROWS": "codesign.experiments.config",
+    "STRONG_SIGMAS": "codesign.experiments.config",
     "StressUnit": "codesign.experiments.units",
     "SweepSettings": "codesign.experiments.config",
     "SweepUnit": "codesign.experiments.units",
@@ -175,6 +180,7 @@ _LAZY: dict[str, str] = {
     "run_experiment": "codesign.experiments.runner",
     "stress_cells": "codesign.experiments.analysis",
     "stress_seeds": "codesign.experiments.analysis",
+    "strong_vs_training": "codesign.experiments.analysis",
     "table1": "codesign.experiments.analysis",
     "table1_markdown": "codesign.experiments.figures",
 }
@@ -204,6 +210,8 @@ __all__ = [
     "PAPER_SETTINGS",
     "PAPER_TABLE1",
     "STRESS_SIGMAS",
+    "STRONG_ROWS",
+    "STRONG_SIGMAS",
     "TABLE1_ROWS",
     "VARIANTS",
     "DesignSettings",
@@ -265,6 +273,7 @@ __all__ = [
     "run_experiment",
     "stress_cells",
     "stress_seeds",
+    "strong_vs_training",
     "table1",
     "table1_markdown",
 ]

@@ -44,7 +44,7 @@ import logging
 import math
 import re
 import warnings
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -54,7 +54,14 @@ import pandas as pd
 from scipy import stats
 
 from codesign.bo import OptimizationResult
-from codesign.experiments.config import DESIGN_ROWS, FACTORIAL_METHODS, factorial_rows
+from codesign.experiments.config import (
+    DESIGN_ROWS,
+    FACTORIAL_METHODS,
+    STRONG_ROWS,
+    STRONG_SIGMAS,
+    factorial_rows,
+    short_name,
+)
 from codesign.experiments.paper import (
     PAPER_ENVS,
     PAPER_N_ROLL,
@@ -78,6 +85,7 @@ __all__ = [
     "N_ROLL_TOLERANCE",
     "PERMUTATION_RESAMPLES",
     "PERMUTATION_SEED",
+    "STRONG_PAIRS",
     "Roots",
     "RunMetrics",
     "Snapshot",
@@ -112,6 +120,7 @@ __all__ = [
     "retest_seeds",
     "run_metrics",
     "seed_test",
+    "strong_vs_training",
     "table1",
     "table1_seeds",
     "time_to_target",
@@ -1582,11 +1591,17 @@ def claim_a(
     envs: Iterable[str] | None = None,
     metrics: Sequence[str] = ("q_e5", "q_s5"),
     per_seed: pd.DataFrame | None = None,
+    pairs: Mapping[str, tuple[str, str]] | None = None,
 ) -> pd.DataFrame:
     """Claim (a): w < 1 gives higher test success than w = 1, per method and env.
 
     Per seed Q_e5 (and Q_s5) of complete runs; H1: w < 1 greater (one-sided). MTBO is
     compared at β = 1 (both its w rows have β = 1).
+
+    Args:
+        pairs: Per method, its (w < 1, w = 1) rows (default: Table I's β = 1 rows;
+            :data:`STRONG_PAIRS`: the same comparison with the designs optimised
+            under strong disturbance).
 
     Returns:
         One row per (method, env, metric): ``n_wlt1``, ``n_w1``, ``mean_wlt1``,
@@ -1595,7 +1610,8 @@ def claim_a(
     if per_seed is None:
         per_seed = table1_seeds(root, envs=envs)
     done = per_seed.loc[per_seed["complete"].astype(bool)]
-    pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
+    if pairs is None:
+        pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
     env_list = sorted(set(per_seed["env"]), key=_env_key)
     out = []
     for method, (lt1, eq1) in pairs.items():
@@ -1952,7 +1968,10 @@ def claim_a_stress(
         env_pts = per_seed[per_seed["env"] == env]
         ref = reference_sigma
         if ref is None:
-            own = env_pts.loc[env_pts["source"] == "retest", "sigma"]
+            own = env_pts.loc[
+                (env_pts["source"] == "retest") & ~env_pts["row"].isin(STRONG_ROWS),
+                "sigma",
+            ]
             ref = float(own.iloc[0]) if not own.empty else None
         for method in FACTORIAL_METHODS:
             rows = set(factorial_rows(method).values())
@@ -1993,6 +2012,75 @@ def claim_a_stress(
                     )
                 )
     cols = ["method", "env", "sigma", "contrast", "n", "diff", "diff_std", "t", "p"]
+    return pd.DataFrame(out, columns=cols)
+
+
+#: Claim (a) with the designs optimised under strong disturbance: per method, its
+#: (w < 1, w = 1) rows of :data:`~codesign.experiments.config.STRONG_ROWS` (for
+#: :func:`claim_a`'s ``pairs``).
+STRONG_PAIRS: dict[str, tuple[str, str]] = {
+    m: (f"{m}_wlt1_b1_strong", f"{m}_w1_b1_strong") for m in ("mtbo", "bo", "ga")
+}
+
+
+def strong_vs_training(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    per_seed: pd.DataFrame | None = None,
+) -> pd.DataFrame:
+    """Does optimising under the strong disturbance pay under it?
+
+    Per method, w and env, per seed: Q_e5 at the env's
+    :data:`~codesign.experiments.config.STRONG_SIGMAS` σ_ε of the
+    :data:`~codesign.experiments.config.STRONG_ROWS` run (from its retest, which is
+    at the run's own σ_ε) minus the Q_e5 there of the Table I row's run, optimised at
+    the training σ_ε (its ``stress`` point). Both are tested on the retest's rollouts
+    with the same policy and seed, so the difference is the optimiser's σ_ε alone;
+    two-sided paired t over the seeds that have both.
+
+    Args:
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one with stress results).
+        per_seed: A :func:`stress_seeds` frame to use instead of reading ``root``.
+
+    Returns:
+        One row per (method, w_lt1, env) with a strong run: ``sigma``, ``row`` (the
+        strong row), ``n``, ``mean_strong``, ``mean_training``, ``diff``,
+        ``diff_std``, ``t``, ``p``.
+    """
+    if per_seed is None:
+        per_seed = stress_seeds(root, envs=envs)
+    top = {short_name(e): s for e, s in STRONG_SIGMAS.items()}
+    out = []
+    for env in sorted(set(per_seed["env"]), key=_env_key):
+        if env not in top:
+            continue
+        here = _at_sigma(per_seed[per_seed["env"] == env], top[env])
+        for name, row in STRONG_ROWS.items():
+            base = name.removesuffix("_strong")
+            strong = here[(here["row"] == name) & (here["source"] == "retest")]
+            train = here[(here["row"] == base) & (here["source"] == "stress")]
+            if strong.empty:
+                continue
+            a = strong.set_index("seed")["q_e5"]
+            b = train.set_index("seed")["q_e5"]
+            seeds = sorted(set(a.index) & set(b.index))
+            d = np.array([float(a[s]) - float(b[s]) for s in seeds], dtype=float)
+            out.append(
+                dict(
+                    method=row.method,
+                    w_lt1=row.w_lt1,
+                    env=env,
+                    sigma=float(top[env]),
+                    row=name,
+                    mean_strong=float(a[seeds].mean()) if seeds else math.nan,
+                    mean_training=float(b[seeds].mean()) if seeds else math.nan,
+                    **_paired(d),
+                )
+            )
+    cols = ["method", "w_lt1", "env", "sigma", "row", "n", "mean_strong"]
+    cols += ["mean_training", "diff", "diff_std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
 
 

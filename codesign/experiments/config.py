@@ -61,6 +61,8 @@ __all__ = [
     "RETEST_KINDS",
     "RETEST_ROLLOUTS",
     "STRESS_SIGMAS",
+    "STRONG_ROWS",
+    "STRONG_SIGMAS",
     "TABLE1_ROWS",
     "VARIANTS",
     "DesignSettings",
@@ -129,12 +131,16 @@ class Table1Row:
         policy: The training variant to optimise with instead of the one the paper
             pairs with ``w_lt1`` (the off-paper rows of :data:`FACTORIAL_ROWS`);
             ``None``: the paper's pairing.
+        strong: Optimise (and test) at the top of the env's Fig. 6 sweep
+            (:data:`STRONG_SIGMAS`) instead of the training σ_ε (the rows of
+            :data:`STRONG_ROWS`).
     """
 
     method: str
     w_lt1: bool
     beta: float
     policy: str | None = None
+    strong: bool = False
 
     def __post_init__(self) -> None:
         if self.policy is not None and self.policy not in VARIANTS:
@@ -175,8 +181,20 @@ FACTORIAL_ROWS: dict[str, Table1Row] = {
     "ga_w1_b1_rob1": Table1Row("ga", False, 1.0, policy="rob1-pert1"),
 }
 
-#: Every optimiser row the runner knows: Table I's and the factorial's.
-DESIGN_ROWS: dict[str, Table1Row] = {**TABLE1_ROWS, **FACTORIAL_ROWS}
+#: Table I's β = 1 rows with the design optimised under strong disturbance: the
+#: evaluator's rollouts (and the protocol's test rollouts) at the top of the env's
+#: Fig. 6 sweep (:data:`STRONG_SIGMAS`) instead of the training σ_ε, the policies
+#: the paper's rows use. Claim (a) for a user whose tool must work under a stronger
+#: disturbance than the policy was trained at.
+STRONG_ROWS: dict[str, Table1Row] = {
+    f"{m}_{w}_b1_strong": Table1Row(m, w == "wlt1", 1.0, strong=True)
+    for m in ("mtbo", "bo", "ga")
+    for w in ("wlt1", "w1")
+}
+
+#: Every optimiser row the runner knows: Table I's, the factorial's and the strong
+#: disturbance's.
+DESIGN_ROWS: dict[str, Table1Row] = {**TABLE1_ROWS, **FACTORIAL_ROWS, **STRONG_ROWS}
 
 #: The factorial's methods, in plan order.
 FACTORIAL_METHODS: tuple[str, ...] = tuple(
@@ -190,7 +208,7 @@ def factorial_rows(method: str) -> dict[tuple[bool, str], str]:
     return {
         (r.w_lt1, r.variant): name
         for name, r in DESIGN_ROWS.items()
-        if r.method == method and r.beta == 1.0
+        if r.method == method and r.beta == 1.0 and not r.strong
     }
 
 
@@ -242,6 +260,11 @@ FIG6_SIGMAS: dict[str, tuple[float, ...]] = {
 STRESS_SIGMAS: dict[str, tuple[float, ...]] = {
     e: (sigmas[0], sigmas[-1]) for e, sigmas in FIG6_SIGMAS.items()
 }
+
+
+#: σ_ε of the :data:`STRONG_ROWS`' optimisation and tests: the top of the env's
+#: Fig. 6 sweep (Catch and VPush 0.9, Panda UPush 3.6, Scoop 2.4).
+STRONG_SIGMAS: dict[str, float] = {e: s[-1] for e, s in FIG6_SIGMAS.items()}
 
 
 def short_name(env_id: str) -> str:

@@ -30,6 +30,7 @@ from codesign.experiments.config import (
     DESIGN_KINDS,
     DESIGN_ROWS,
     RETEST_KINDS,
+    STRONG_SIGMAS,
     ExperimentConfig,
     experiment_config,
     short_name,
@@ -359,6 +360,7 @@ def plan_experiment(
                         train_key=tkey,
                         train_frames=train[tkey].ppo.total_frames,
                         method_config=d.method_configs.get(row.method),
+                        sigma=STRONG_SIGMAS[env_id] if row.strong else None,
                     )
                     units.append(run)
                     if config.kind in RETEST_KINDS:

@@ -411,7 +411,8 @@ class DesignUnit(Unit):
 
     While it runs, its resumable result lives in ``seed<k>.partial/``; on completion
     the :class:`~codesign.bo.OptimizationResult` JSON (and its plot) move to
-    ``seed<k>.json`` (``seed<k>.png``). The evaluation uses the env's default σ_ε.
+    ``seed<k>.json`` (``seed<k>.png``). The evaluation uses the env's default σ_ε
+    unless ``sigma`` is given.
 
     Attributes:
         env_id: The environment.
@@ -426,6 +427,8 @@ class DesignUnit(Unit):
         train_frames: That unit's frame budget (see :class:`SweepUnit`).
         method_config: Fields of the method's config; ``None`` for
             ``optimize_design``'s default.
+        sigma: σ_ε of the evaluator's rollouts and of the test rollouts (``>= 0``);
+            ``None``: the env's default (the training σ_ε).
     """
 
     env_id: str
@@ -438,6 +441,17 @@ class DesignUnit(Unit):
     train_key: str
     train_frames: int
     method_config: dict[str, Any] | None = None
+    sigma: float | None = None
+
+    def __post_init__(self) -> None:
+        s = self.sigma
+        if s is None:
+            return
+        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
+            raise ValueError(f"sigma must be a number >= 0 or None, got {s!r}")
+        if not math.isfinite(s):
+            raise ValueError(f"sigma must be finite, got {s!r}")
+        object.__setattr__(self, "sigma", float(s))
 
     @property
     def method(self) -> str:
@@ -477,7 +491,7 @@ class DesignUnit(Unit):
                 "method": self.method,
                 "w": self.w,
                 "beta": self.beta,
-                "sigma": None,
+                "sigma": self.sigma,
                 "seed": self.seed,
                 "budget": self.budget,
                 "n_rollouts": self.n_rollouts,
@@ -525,7 +539,7 @@ class DesignUnit(Unit):
             budget=self.budget,
             w=self.w,
             beta=self.beta,
-            sigma=None,
+            sigma=self.sigma,
             seed=self.seed,
             n_rollouts=self.n_rollouts,
             test_rollouts=self.test_rollouts,

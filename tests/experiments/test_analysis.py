@@ -552,6 +552,72 @@ def test_stress_cells_and_contrasts_equal_hand_computed() -> None:
     assert list(ch["sigma"]) == [0.5] and ch["diff"].iloc[0] == pytest.approx(-0.225)
 
 
+def test_strong_rows_against_the_training_rows_by_hand() -> None:
+    # Per seed: the strong run's retest at its own 0.9 and the paper run's stress
+    # point at 0.9; the paper run's retest at 0.5 and other rows must not count.
+    def pt(row: str, seed: int, sigma: float, source: str, q: float) -> dict:
+        return dict(
+            env="VPush", row=row, seed=seed, sigma=sigma, source=source,
+            complete=True, n=400, n_designs=1, q_e5=q,
+        )  # fmt: skip
+
+    per_seed = pd.DataFrame(
+        [
+            pt("ga_w1_b1_strong", 0, 0.9, "retest", 0.80),
+            pt("ga_w1_b1_strong", 1, 0.9, "retest", 0.70),
+            pt("ga_w1_b1_strong", 2, 0.9, "retest", 0.90),  # no partner: left out
+            pt("ga_w1_b1", 0, 0.9, "stress", 0.75),
+            pt("ga_w1_b1", 1, 0.9, "stress", 0.55),
+            pt("ga_w1_b1", 0, 0.5, "retest", 0.99),
+            pt("ga_w1_b1", 1, 0.5, "retest", 0.99),
+            pt("ga_wlt1_b1", 0, 0.9, "stress", 0.10),
+            pt("ga_wlt1_b1_strong", 0, 0.9, "retest", 0.20),
+            pt("ga_wlt1_b1_strong", 1, 0.9, "retest", 0.30),
+            pt("ga_wlt1_b1", 1, 0.9, "stress", 0.15),
+        ]
+    )
+    out = analysis.strong_vs_training("unused", per_seed=per_seed)
+    assert list(out["row"]) == ["ga_wlt1_b1_strong", "ga_w1_b1_strong"]
+    w1 = out[out["row"] == "ga_w1_b1_strong"].iloc[0]
+    d = np.array([0.05, 0.15])
+    assert (w1.method, bool(w1.w_lt1), w1.env, w1.sigma, w1.n) == (
+        "ga",
+        False,
+        "VPush",
+        0.9,
+        2,
+    )
+    assert w1.mean_strong == pytest.approx(0.75)
+    assert w1.mean_training == pytest.approx(0.65)
+    assert w1["diff"] == pytest.approx(0.1)
+    t = d.mean() / (d.std(ddof=1) / math.sqrt(2))
+    assert w1.t == pytest.approx(t) and w1.p == pytest.approx(2 * stats_t_sf(t, 1))
+    lt1 = out[out["row"] == "ga_wlt1_b1_strong"].iloc[0]
+    assert lt1["diff"] == pytest.approx(0.125) and bool(lt1.w_lt1)
+    # claim (a) on the strong rows: the same test as Table I's, other rows.
+    table = pd.DataFrame(
+        [
+            dict(env="VPush", row=r, method="ga", seed=k, complete=True, q_e5=q)
+            for r, qs in (
+                ("ga_wlt1_b1_strong", (0.6, 0.7, 0.8)),
+                ("ga_w1_b1_strong", (0.5, 0.55, 0.6)),
+                ("ga_wlt1_b1", (0.0, 0.0, 0.1)),
+            )
+            for k, q in enumerate(qs)
+        ]
+    )
+    a = analysis.claim_a(
+        "unused", per_seed=table, metrics=("q_e5",), pairs=analysis.STRONG_PAIRS
+    )
+    ga = a[a["method"] == "ga"].iloc[0]
+    assert ga["diff"] == pytest.approx(0.15) and ga.n_wlt1 == ga.n_w1 == 3
+    res = stats.ttest_ind(
+        [0.6, 0.7, 0.8], [0.5, 0.55, 0.6], equal_var=False, alternative="greater"
+    )
+    assert ga.welch_p == pytest.approx(res.pvalue)
+    assert a[a["method"] != "ga"]["n_wlt1"].eq(0).all()
+
+
 def stats_t_sf(x: float, df: int) -> float:
     from scipy import stats
 

@@ -13,6 +13,7 @@ import csv
 import importlib.util
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -321,6 +322,57 @@ def test_stress_tests_the_last_five_designs_at_each_sigma(
     ga = pts[pts["row"] == "ga_w1_b1"]
     assert list(ga["sigma"]) == [0.0, 0.5, 0.9]
     assert list(ga["source"]) == ["stress", "retest", "stress"]
+
+
+def test_a_strong_row_optimises_and_tests_under_strong_disturbance(
+    tree: dict, tmp_path: Path
+) -> None:
+    # GA's w = 1 row at the top of the sweep, beside the stress test of the paper row.
+    root, copy = tree["root"], tmp_path / "copy"
+    shutil.copytree(
+        root / "fig5/VPush/rob0-pert1/seed0", copy / "fig5/VPush/rob0-pert1/seed0"
+    )
+    report = run_experiment(
+        "retest", "smoke", root=copy, rows=["ga_w1_b1_strong"], **SEL
+    )
+    assert sorted(report.ran) == [
+        f"{k}/VPush/ga_w1_b1_strong/seed0" for k in ("retest", "table1")
+    ]
+    result = OptimizationResult.load(copy / "table1/VPush/ga_w1_b1_strong/seed0.json")
+    paper = OptimizationResult.load(root / "table1/VPush/ga_w1_b1/seed0.json")
+    assert result.finished and result.problem["sigma"] == 0.9
+    assert paper.problem["sigma"] == 0.5
+    assert result.problem["policy_source"] == paper.problem["policy_source"]
+    # The same seeded first population, scored under the other disturbance.
+    assert result.iterations[0].designs == paper.iterations[0].designs
+    # The protocol's test rollouts are at 0.9 too.
+    policy = UniversalPolicy.load(copy / "fig5/VPush/rob0-pert1/seed0/policy.pt")
+    ev = PolicyEvaluator(
+        policy, "codesign/VPush-v0", n_rollouts=1, w=1.0, sigma=0.9, robustness=False
+    )
+    d = result.iterations[-1].best_design
+    assert ev.test_success(d, n=result.problem["test_rollouts"])[0] == (
+        result.iterations[-1].test_success
+    )
+    # Its retest is at the run's 0.9 on the retest's rollouts: the stress test's
+    # protocol, so the two rows' Q_e5 at 0.9 compare directly.
+    retest = json.loads((copy / "retest/VPush/ga_w1_b1_strong/seed0.json").read_text())
+    assert retest["complete"] and retest["sigma"] == 0.9
+    unit = StressUnit(
+        env_id="codesign/VPush-v0",
+        row="ga_w1_b1_strong",
+        seed=0,
+        n=4,
+        design_key="table1/VPush/ga_w1_b1_strong/seed0",
+        train_key="fig5/VPush/rob0-pert1/seed0",
+        sigma=0.9,
+    )
+    assert unit.run(copy) is True
+    assert json.loads(unit.path(copy).read_text())["q_e5"] == retest["q_e5"]
+    # Table I's analysis leaves it out unless named.
+    assert "ga_w1_b1_strong" not in set(analysis.table1(copy)["row"])
+    named = analysis.table1(copy, rows=["ga_w1_b1_strong"])
+    assert list(named["n_seeds"]) == [1]
 
 
 def test_landscape_maps_the_policy_over_the_grid(tree: dict, tmp_path: Path) -> None:

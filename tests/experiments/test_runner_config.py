@@ -11,6 +11,8 @@ from codesign.envs import env_class
 from codesign.experiments import (
     FIG6_SIGMAS,
     STRESS_SIGMAS,
+    STRONG_ROWS,
+    STRONG_SIGMAS,
     DesignSettings,
     DesignUnit,
     LandscapeSettings,
@@ -230,6 +232,48 @@ def test_plans_have_their_units_and_dependencies() -> None:
     paper = plan_experiment("fig6", "paper")
     assert sum(isinstance(u, TrainUnit) for u in paper.units) == 80
     assert sum(isinstance(u, SweepUnit) for u in paper.units) == 20 * (10 + 10 + 10 + 9)
+
+
+def test_strong_rows_optimise_at_the_top_of_the_sweep() -> None:
+    # Table I's beta = 1 rows again, with the paper's policies, but the evaluator's
+    # and the test's rollouts at the top of the env's Fig. 6 sweep.
+    assert set(STRONG_ROWS) == {
+        f"{m}_{w}_b1_strong" for m in ("mtbo", "bo", "ga") for w in ("wlt1", "w1")
+    }
+    assert STRONG_SIGMAS == {e: s[-1] for e, s in FIG6_SIGMAS.items()}
+    assert STRONG_SIGMAS["codesign/Scoop-v0"] == 2.4
+    plan = plan_experiment("retest", "smoke", seeds=[0], rows=list(STRONG_ROWS))
+    runs = {u.row: u for u in plan.units if isinstance(u, DesignUnit)}
+    assert set(runs) == set(STRONG_ROWS)
+    table1 = {
+        u.row: u
+        for u in plan_experiment("table1", "smoke", seeds=[0]).units
+        if isinstance(u, DesignUnit)
+    }
+    for row, u in runs.items():
+        paper = table1[row.removesuffix("_strong")]
+        assert u.sigma == 0.9 and u.describe()["sigma"] == 0.9
+        assert paper.sigma is None and paper.describe()["sigma"] is None
+        # Everything else is the paper row's: w, policy, budgets, seed.
+        same = {k: v for k, v in u.describe().items() if k not in ("key", "row")}
+        assert same == {
+            **{k: v for k, v in paper.describe().items() if k not in ("key", "row")},
+            "sigma": 0.9,
+        }
+        assert u.key == f"table1/VPush/{row}/seed0"
+    assert {u.row for u in plan.units if isinstance(u, RetestUnit)} == set(runs)
+    scoop = plan_experiment(
+        "table1", "paper", envs=["Scoop"], seeds=[0], rows=["ga_w1_b1_strong"]
+    )
+    assert [u.sigma for u in scoop.units if isinstance(u, DesignUnit)] == [2.4]
+    # The factorial does not pick them up.
+    fact = plan_experiment("factorial", "smoke", seeds=[0])
+    assert not {u.row for u in fact.units if isinstance(u, DesignUnit)} & set(runs)
+    kw = {f: getattr(paper, f) for f in paper.__dataclass_fields__ if f != "sigma"}
+    for bad in (-0.1, True, float("nan"), float("inf"), "0.9"):
+        with pytest.raises(ValueError, match="sigma must be"):
+            DesignUnit(**kw, sigma=bad)  # type: ignore[arg-type]
+    assert DesignUnit(**kw, sigma=1).sigma == 1.0
 
 
 def test_training_units_reserve_a_core_per_torch_thread() -> None:
