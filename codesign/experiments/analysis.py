@@ -124,6 +124,7 @@ __all__ = [
     "table1",
     "table1_seeds",
     "time_to_target",
+    "training_sigmas",
 ]
 
 log = logging.getLogger(__name__)
@@ -1847,6 +1848,19 @@ def stress_seeds(
     return frame.drop(columns="_env").reset_index(drop=True)
 
 
+def training_sigmas(per_seed: pd.DataFrame) -> dict[str, float]:
+    """Per env, the σ_ε the Table I runs optimised at: their retests' in a
+    :func:`stress_seeds` frame (the :data:`STRONG_ROWS`' retests, at the top of the
+    sweep, do not count)."""
+    own = per_seed[
+        (per_seed["source"] == "retest") & ~per_seed["row"].isin(STRONG_ROWS)
+    ]
+    return {
+        str(env): float(group["sigma"].iloc[0])
+        for env, group in own.groupby("env", sort=False)
+    }
+
+
 def _at_sigma(per_seed: pd.DataFrame, sigma: float) -> pd.DataFrame:
     """The complete points of one σ_ε (to 2 decimals, as the files name them)."""
     at = per_seed[(per_seed["sigma"] - sigma).abs() < 5e-3]
@@ -1968,11 +1982,7 @@ def claim_a_stress(
         env_pts = per_seed[per_seed["env"] == env]
         ref = reference_sigma
         if ref is None:
-            own = env_pts.loc[
-                (env_pts["source"] == "retest") & ~env_pts["row"].isin(STRONG_ROWS),
-                "sigma",
-            ]
-            ref = float(own.iloc[0]) if not own.empty else None
+            ref = training_sigmas(env_pts).get(env)
         for method in FACTORIAL_METHODS:
             rows = set(factorial_rows(method).values())
             if not env_pts["row"].isin(rows).any():

@@ -758,8 +758,7 @@ def plot_stress(source: str | Path | pd.DataFrame, path: str | Path) -> Path:
         if not (per_seed["source"] == "stress").any():
             per_seed = per_seed.iloc[:0]  # retests alone are not a stress test
         cells = analysis.stress_cells(source, per_seed=per_seed)
-        own = per_seed[per_seed["source"] == "retest"]
-        train_sigma = dict(zip(own["env"], own["sigma"], strict=True))
+        train_sigma = analysis.training_sigmas(per_seed)
     if cells.empty:
         fig, axes = _subplots(1, 1, (6, 2.5))
         _no_data(axes[0][0], "no stress tests yet (codesign experiment stress)")

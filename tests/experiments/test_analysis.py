@@ -576,6 +576,9 @@ def test_strong_rows_against_the_training_rows_by_hand() -> None:
             pt("ga_wlt1_b1", 1, 0.9, "stress", 0.15),
         ]
     )
+    # The Table I runs' sigma is their retests', whatever the strong rows' say.
+    assert analysis.training_sigmas(per_seed) == {"VPush": 0.5}
+    assert analysis.training_sigmas(per_seed[per_seed["sigma"] > 0.5]) == {}
     out = analysis.strong_vs_training("unused", per_seed=per_seed)
     assert list(out["row"]) == ["ga_wlt1_b1_strong", "ga_w1_b1_strong"]
     w1 = out[out["row"] == "ga_w1_b1_strong"].iloc[0]
