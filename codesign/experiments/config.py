@@ -36,7 +36,10 @@ run, its d_i* over the last five iterations tested again at other disturbances
 Fig. 6 sweep, :data:`STRESS_SIGMAS`), with the retest's rollouts: Q_e5 against σ_ε.
 ``"landscape"`` maps a trained policy's test success and q_rob over a grid of the
 design box (:class:`LandscapeSettings`; no optimiser): what an objective that reads
-q_rob is drawn to, and what that costs in success.
+q_rob is drawn to, and what that costs in success. The :data:`STRONG_ROWS` are Table
+I's β = 1 rows optimised and tested at the top of the env's Fig. 6 sweep
+(:data:`STRONG_SIGMAS`) instead of the training σ_ε; run them with any of the design
+kinds (``--rows``), e.g. ``"retest"``, whose test is then at that σ_ε too.
 """
 
 from __future__ import annotations
