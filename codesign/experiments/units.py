@@ -405,6 +405,15 @@ def _load_policy(root: Path, train_key: str, env_id: str) -> Any:
     )
 
 
+def _check_sigma(s: Any) -> float:
+    """A test or optimiser σ_ε: a finite number >= 0, as a float."""
+    if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
+        raise ValueError(f"sigma must be a number >= 0, got {s!r}")
+    if not math.isfinite(s):
+        raise ValueError(f"sigma must be finite, got {s!r}")
+    return float(s)
+
+
 @dataclass(frozen=True)
 class DesignUnit(Unit):
     """One optimiser run: ``table1/<Env>/<row>/seed<k>.json`` (+ ``.unit.json``).
@@ -444,14 +453,8 @@ class DesignUnit(Unit):
     sigma: float | None = None
 
     def __post_init__(self) -> None:
-        s = self.sigma
-        if s is None:
-            return
-        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
-            raise ValueError(f"sigma must be a number >= 0 or None, got {s!r}")
-        if not math.isfinite(s):
-            raise ValueError(f"sigma must be finite, got {s!r}")
-        object.__setattr__(self, "sigma", float(s))
+        if self.sigma is not None:
+            object.__setattr__(self, "sigma", _check_sigma(self.sigma))
 
     @property
     def method(self) -> str:
@@ -801,12 +804,7 @@ class StressUnit(RetestUnit):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        s = self.sigma
-        if isinstance(s, bool) or not isinstance(s, int | float) or not s >= 0:
-            raise ValueError(f"sigma must be a number >= 0, got {s!r}")
-        if not math.isfinite(s):
-            raise ValueError(f"sigma must be finite, got {s!r}")
-        object.__setattr__(self, "sigma", float(s))
+        object.__setattr__(self, "sigma", _check_sigma(self.sigma))
 
     @property
     def key(self) -> str:  # type: ignore[override]
