@@ -417,8 +417,9 @@ def build_parser() -> argparse.ArgumentParser:
         "mtbo_w1_b1 bo_wlt1_b1 bo_w1_b1 ga_wlt1_b1 ga_w1_b1, and the factorial's "
         "off-paper "
         "<method>_wlt1_b1_rob0 <method>_w1_b1_rob1, and the strong-disturbance "
-        "<method>_wlt1_b1_strong <method>_w1_b1_strong (optimised and tested at the "
-        "top of the env's Fig. 6 sweep) (default: the kind's)",
+        "<method>_wlt1_b1_strong <method>_w1_b1_strong and "
+        "<method>_wlt1_b1_rob0_strong <method>_w1_b1_rob1_strong (optimised and "
+        "tested at the top of the env's Fig. 6 sweep) (default: the kind's)",
     )
     p.add_argument(
         "--sigmas",

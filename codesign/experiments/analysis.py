@@ -57,6 +57,7 @@ from codesign.bo import OptimizationResult
 from codesign.experiments.config import (
     DESIGN_ROWS,
     FACTORIAL_METHODS,
+    STRONG_FACTORIAL_ROWS,
     STRONG_ROWS,
     STRONG_SIGMAS,
     factorial_rows,
@@ -146,6 +147,7 @@ _SEED_RE = re.compile(r"^seed(\d+)$")
 _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
 _ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
 _STATS = ("mean", "std", "ci_low", "ci_high")
+_STRONG_ALL = {**STRONG_ROWS, **STRONG_FACTORIAL_ROWS}
 Series = Sequence[float] | np.ndarray  # a per-iteration (or per-seed) series of numbers
 #: One results tree, or several read as one (e.g. the paper's seeds in ``results`` and
 #: more seeds of some rows in another tree); a seed found in two of them is an error.
@@ -1638,7 +1640,7 @@ def claim_a(
 
 
 def _factorial_frame(
-    root: str | Path,
+    root: Roots,
     envs: Iterable[str] | None,
     test: str,
     per_seed: pd.DataFrame | None,
@@ -1649,11 +1651,12 @@ def _factorial_frame(
 
 
 def factorial_cells(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     test: str = "retest",
     per_seed: pd.DataFrame | None = None,
+    strong: bool = False,
 ) -> pd.DataFrame:
     """The claim (a) factorial's 2 x 2 cells (w x policy) per method and env.
 
@@ -1667,6 +1670,8 @@ def factorial_cells(
         test: ``"retest"`` (default: Q_s5 and Q_e5 from the low-noise retests) or
             ``"protocol"`` (the runs' own 25-rollout tests).
         per_seed: A :func:`table1_seeds` frame to use instead of reading ``root``.
+        strong: The four cells optimised and tested under strong disturbance instead
+            (:func:`~codesign.experiments.config.factorial_rows` with ``strong``).
 
     Returns:
         One row per (method, env, w_lt1, policy) with data: ``row``, ``n_seeds``,
@@ -1676,7 +1681,7 @@ def factorial_cells(
     out = []
     for method in FACTORIAL_METHODS:
         for env in sorted(set(done["env"]), key=_env_key):
-            for (w_lt1, policy), row in factorial_rows(method).items():
+            for (w_lt1, policy), row in factorial_rows(method, strong=strong).items():
                 cell = done[(done["env"] == env) & (done["row"] == row)]
                 if cell.empty:
                     continue
@@ -1720,12 +1725,13 @@ FACTORIAL_CONTRASTS: dict[str, tuple[tuple[tuple[bool, str], ...], ...]] = {
 
 
 def claim_a_factorial(
-    root: str | Path,
+    root: Roots,
     *,
     envs: Iterable[str] | None = None,
     metrics: Sequence[str] = ("q_e5", "q_s5"),
     test: str = "retest",
     per_seed: pd.DataFrame | None = None,
+    strong: bool = False,
 ) -> pd.DataFrame:
     """Claim (a) taken apart: the objective's and the policy's effects per method, env.
 
@@ -1740,7 +1746,11 @@ def claim_a_factorial(
     test rollout seeds (for the objective effect at a fixed policy, the same policy
     too). Each contrast is the per-seed difference over the seeds that have all the
     cells it needs, tested with a two-sided paired t-test (H0: no effect). The
-    contrasts and the test were fixed before any off-paper result existed.
+    contrasts and the test were fixed before any off-paper result existed. With
+    ``strong``, the same on the four cells optimised and tested under strong
+    disturbance (:data:`~codesign.experiments.config.STRONG_ROWS` and
+    :data:`~codesign.experiments.config.STRONG_FACTORIAL_ROWS`), whose retests are at
+    that disturbance.
 
     Returns:
         One row per (method, env, metric, contrast) where the method has a run:
@@ -1751,14 +1761,14 @@ def claim_a_factorial(
     done = _factorial_frame(root, envs, test, per_seed)
     out = []
     for method in FACTORIAL_METHODS:
-        rows = factorial_rows(method)
+        rows = factorial_rows(method, strong=strong)
         for env in sorted(set(done["env"]), key=_env_key):
             here = done[done["env"] == env]
             if not here["row"].isin(list(rows.values())).any():
                 continue  # the method has no factorial run on this env
             for metric in metrics:
                 for name in FACTORIAL_CONTRASTS:
-                    d = _contrast_by_seed(here, method, metric, name)
+                    d = _contrast_by_seed(here, method, metric, name, strong=strong)
                     out.append(
                         dict(
                             method=method,
@@ -1850,10 +1860,10 @@ def stress_seeds(
 
 def training_sigmas(per_seed: pd.DataFrame) -> dict[str, float]:
     """Per env, the σ_ε the Table I runs optimised at: their retests' in a
-    :func:`stress_seeds` frame (the :data:`STRONG_ROWS`' retests, at the top of the
-    sweep, do not count)."""
+    :func:`stress_seeds` frame (the retests of the strong rows, :data:`STRONG_ROWS`
+    and :data:`STRONG_FACTORIAL_ROWS`, at the top of the sweep, do not count)."""
     own = per_seed[
-        (per_seed["source"] == "retest") & ~per_seed["row"].isin(STRONG_ROWS)
+        (per_seed["source"] == "retest") & ~per_seed["row"].isin(_STRONG_ALL)
     ]
     return {
         str(env): float(group["sigma"].iloc[0])
@@ -1927,11 +1937,11 @@ def _paired(d: np.ndarray) -> dict[str, float]:
 
 
 def _contrast_by_seed(
-    here: pd.DataFrame, method: str, metric: str, contrast: str
+    here: pd.DataFrame, method: str, metric: str, contrast: str, *, strong: bool = False
 ) -> dict[int, float]:
     """Per seed, one factorial contrast of ``metric`` over the seeds with all the
     cells it needs (``here``: one env's complete runs)."""
-    rows = factorial_rows(method)
+    rows = factorial_rows(method, strong=strong)
     plus, minus = FACTORIAL_CONTRASTS[contrast]
     by_cell = {
         cell: here[here["row"] == rows[cell]].set_index("seed")[metric]
@@ -2041,13 +2051,14 @@ def strong_vs_training(
 ) -> pd.DataFrame:
     """Does optimising under the strong disturbance pay under it?
 
-    Per method, w and env, per seed: Q_e5 at the env's
-    :data:`~codesign.experiments.config.STRONG_SIGMAS` σ_ε of the
-    :data:`~codesign.experiments.config.STRONG_ROWS` run (from its retest, which is
-    at the run's own σ_ε) minus the Q_e5 there of the Table I row's run, optimised at
-    the training σ_ε (its ``stress`` point). Both are tested on the retest's rollouts
-    with the same policy and seed, so the difference is the optimiser's σ_ε alone;
-    two-sided paired t over the seeds that have both.
+    Per method, w, policy and env, per seed: Q_e5 at the env's
+    :data:`~codesign.experiments.config.STRONG_SIGMAS` σ_ε of the strong run (a row
+    of :data:`~codesign.experiments.config.STRONG_ROWS` or
+    :data:`~codesign.experiments.config.STRONG_FACTORIAL_ROWS`; from its retest, which
+    is at the run's own σ_ε) minus the Q_e5 there of the same row's run optimised at
+    the training σ_ε (the Table I or factorial row's ``stress`` point). Both are
+    tested on the retest's rollouts with the same policy and seed, so the difference
+    is the optimiser's σ_ε alone; two-sided paired t over the seeds that have both.
 
     Args:
         root: The results tree, or several read as one (:data:`Roots`).
@@ -2055,8 +2066,8 @@ def strong_vs_training(
         per_seed: A :func:`stress_seeds` frame to use instead of reading ``root``.
 
     Returns:
-        One row per (method, w_lt1, env) with a strong run: ``sigma``, ``row`` (the
-        strong row), ``n``, ``mean_strong``, ``mean_training``, ``diff``,
+        One row per (method, w_lt1, policy, env) with a strong run: ``sigma``,
+        ``row`` (the strong row), ``n``, ``mean_strong``, ``mean_training``, ``diff``,
         ``diff_std``, ``t``, ``p``.
     """
     if per_seed is None:
@@ -2067,7 +2078,7 @@ def strong_vs_training(
         if env not in top:
             continue
         here = _at_sigma(per_seed[per_seed["env"] == env], top[env])
-        for name, row in STRONG_ROWS.items():
+        for name, row in _STRONG_ALL.items():
             base = name.removesuffix("_strong")
             strong = here[(here["row"] == name) & (here["source"] == "retest")]
             train = here[(here["row"] == base) & (here["source"] == "stress")]
@@ -2081,6 +2092,7 @@ def strong_vs_training(
                 dict(
                     method=row.method,
                     w_lt1=row.w_lt1,
+                    policy=row.variant,
                     env=env,
                     sigma=float(top[env]),
                     row=name,
@@ -2089,7 +2101,7 @@ def strong_vs_training(
                     **_paired(d),
                 )
             )
-    cols = ["method", "w_lt1", "env", "sigma", "row", "n", "mean_strong"]
+    cols = ["method", "w_lt1", "policy", "env", "sigma", "row", "n", "mean_strong"]
     cols += ["mean_training", "diff", "diff_std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
 

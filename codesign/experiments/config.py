@@ -38,8 +38,10 @@ Fig. 6 sweep, :data:`STRESS_SIGMAS`), with the retest's rollouts: Q_e5 against �
 design box (:class:`LandscapeSettings`; no optimiser): what an objective that reads
 q_rob is drawn to, and what that costs in success. The :data:`STRONG_ROWS` are Table
 I's β = 1 rows optimised and tested at the top of the env's Fig. 6 sweep
-(:data:`STRONG_SIGMAS`) instead of the training σ_ε; run them with any of the design
-kinds (``--rows``), e.g. ``"retest"``, whose test is then at that σ_ε too.
+(:data:`STRONG_SIGMAS`) instead of the training σ_ε, and the
+:data:`STRONG_FACTORIAL_ROWS` the factorial's off-paper rows the same way; run them
+with any of the design kinds (``--rows``), e.g. ``"retest"``, whose test is then at
+that σ_ε too.
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ __all__ = [
     "RETEST_KINDS",
     "RETEST_ROLLOUTS",
     "STRESS_SIGMAS",
+    "STRONG_FACTORIAL_ROWS",
     "STRONG_ROWS",
     "STRONG_SIGMAS",
     "TABLE1_ROWS",
@@ -195,9 +198,23 @@ STRONG_ROWS: dict[str, Table1Row] = {
     for w in ("wlt1", "w1")
 }
 
+#: The factorial's off-paper rows (:data:`FACTORIAL_ROWS`) optimised and tested under
+#: strong disturbance like :data:`STRONG_ROWS`: with them, claim (a) taken apart (the
+#: objective against the policy) at the top of the env's Fig. 6 sweep
+#: (:func:`factorial_rows` with ``strong=True``).
+STRONG_FACTORIAL_ROWS: dict[str, Table1Row] = {
+    f"{name}_strong": dataclasses.replace(row, strong=True)
+    for name, row in FACTORIAL_ROWS.items()
+}
+
 #: Every optimiser row the runner knows: Table I's, the factorial's and the strong
 #: disturbance's.
-DESIGN_ROWS: dict[str, Table1Row] = {**TABLE1_ROWS, **FACTORIAL_ROWS, **STRONG_ROWS}
+DESIGN_ROWS: dict[str, Table1Row] = {
+    **TABLE1_ROWS,
+    **FACTORIAL_ROWS,
+    **STRONG_ROWS,
+    **STRONG_FACTORIAL_ROWS,
+}
 
 #: The factorial's methods, in plan order.
 FACTORIAL_METHODS: tuple[str, ...] = tuple(
@@ -205,13 +222,15 @@ FACTORIAL_METHODS: tuple[str, ...] = tuple(
 )
 
 
-def factorial_rows(method: str) -> dict[tuple[bool, str], str]:
+def factorial_rows(method: str, *, strong: bool = False) -> dict[tuple[bool, str], str]:
     """A method's four factorial cells, (w < 1?, policy variant) -> row name: its
-    β = 1 rows of :data:`DESIGN_ROWS` (Table I's two, then the two off-paper ones)."""
+    β = 1 rows of :data:`DESIGN_ROWS` (Table I's two, then the two off-paper ones);
+    with ``strong``, the same four optimised under strong disturbance
+    (:data:`STRONG_ROWS`' two, then :data:`STRONG_FACTORIAL_ROWS`' two)."""
     return {
         (r.w_lt1, r.variant): name
         for name, r in DESIGN_ROWS.items()
-        if r.method == method and r.beta == 1.0 and not r.strong
+        if r.method == method and r.beta == 1.0 and r.strong == strong
     }
 
 

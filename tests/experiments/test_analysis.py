@@ -478,6 +478,27 @@ def test_factorial_cells_and_contrasts_equal_hand_computed() -> None:
     assert r2["diff"] == pytest.approx(-0.1) and math.isnan(r2["p"])
 
 
+def test_the_strong_factorial_reads_the_strong_cells_only() -> None:
+    # The same hand-made cells, renamed to the strong rows, beside training-sigma
+    # cells of other values: strong=True reads the former, the default the latter.
+    weak = _factorial_seeds()
+    strong = weak.assign(row=weak["row"] + "_strong")
+    noise = weak.assign(q_e5=0.5, q_s5=0.5)
+    both = pd.concat([strong, noise], ignore_index=True)
+    cells = analysis.factorial_cells("unused", per_seed=both, strong=True)
+    assert set(cells["row"]) == {f"{r}_strong" for r in weak["row"]}
+    ref = analysis.factorial_cells("unused", per_seed=weak)
+    assert list(cells["q_e5_mean"]) == pytest.approx(list(ref["q_e5_mean"]))
+    eff = analysis.claim_a_factorial(
+        "unused", per_seed=both, metrics=("q_e5",), strong=True
+    )
+    ref_eff = analysis.claim_a_factorial("unused", per_seed=weak, metrics=("q_e5",))
+    assert list(eff["diff"]) == pytest.approx(list(ref_eff["diff"]))
+    assert list(eff["n"]) == list(ref_eff["n"])
+    flat = analysis.claim_a_factorial("unused", per_seed=both, metrics=("q_e5",))
+    assert flat["diff"].abs().max() == pytest.approx(0.0)  # the training-sigma cells
+
+
 def _stress_seeds() -> pd.DataFrame:
     """The factorial's hand-made Q_e5 as the retest's σ 0.5 points, plus stress
     points at σ 0.9 (and one partial point, which is left out)."""
@@ -579,8 +600,24 @@ def test_strong_rows_against_the_training_rows_by_hand() -> None:
     # The Table I runs' sigma is their retests', whatever the strong rows' say.
     assert analysis.training_sigmas(per_seed) == {"VPush": 0.5}
     assert analysis.training_sigmas(per_seed[per_seed["sigma"] > 0.5]) == {}
+    # A strong factorial row pairs with its factorial row's stress point, and its
+    # retest (at 0.9) does not count as a training sigma either.
+    fac = pd.DataFrame(
+        [
+            pt("ga_w1_b1_rob1_strong", 0, 0.9, "retest", 0.60),
+            pt("ga_w1_b1_rob1", 0, 0.9, "stress", 0.40),
+            pt("ga_w1_b1_rob1", 0, 0.5, "retest", 0.90),
+        ]
+    )
+    with_fac = pd.concat([per_seed, fac], ignore_index=True)
+    assert analysis.training_sigmas(with_fac[with_fac["sigma"] > 0.5]) == {}
+    f = analysis.strong_vs_training("unused", per_seed=with_fac)
+    f = f[f["row"] == "ga_w1_b1_rob1_strong"].iloc[0]
+    assert (f.policy, bool(f.w_lt1), f.n) == ("rob1-pert1", False, 1)
+    assert f["diff"] == pytest.approx(0.2) and math.isnan(f.p)
     out = analysis.strong_vs_training("unused", per_seed=per_seed)
     assert list(out["row"]) == ["ga_wlt1_b1_strong", "ga_w1_b1_strong"]
+    assert list(out["policy"]) == ["rob1-pert1", "rob0-pert1"]
     w1 = out[out["row"] == "ga_w1_b1_strong"].iloc[0]
     d = np.array([0.05, 0.15])
     assert (w1.method, bool(w1.w_lt1), w1.env, w1.sigma, w1.n) == (

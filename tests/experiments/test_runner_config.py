@@ -9,8 +9,10 @@ import pytest
 
 from codesign.envs import env_class
 from codesign.experiments import (
+    FACTORIAL_ROWS,
     FIG6_SIGMAS,
     STRESS_SIGMAS,
+    STRONG_FACTORIAL_ROWS,
     STRONG_ROWS,
     STRONG_SIGMAS,
     DesignSettings,
@@ -25,8 +27,10 @@ from codesign.experiments import (
     TrainingSettings,
     TrainUnit,
     experiment_config,
+    factorial_rows,
     plan_experiment,
 )
+from codesign.experiments.config import DESIGN_ROWS
 from codesign.experiments.design import PAPER_SETTINGS
 from codesign.experiments.units import (
     UnitConfigError,
@@ -274,6 +278,38 @@ def test_strong_rows_optimise_at_the_top_of_the_sweep() -> None:
         with pytest.raises(ValueError, match="sigma must be"):
             DesignUnit(**kw, sigma=bad)  # type: ignore[arg-type]
     assert DesignUnit(**kw, sigma=1).sigma == 1.0
+
+
+def test_strong_factorial_rows_are_the_off_paper_rows_at_strong_disturbance() -> None:
+    # The factorial's two off-paper rows per method, optimised and tested at the top.
+    assert set(STRONG_FACTORIAL_ROWS) == {f"{n}_strong" for n in FACTORIAL_ROWS}
+    for name, row in STRONG_FACTORIAL_ROWS.items():
+        base = FACTORIAL_ROWS[name.removesuffix("_strong")]
+        assert row.strong and not base.strong
+        assert (row.method, row.w_lt1, row.beta, row.variant) == (
+            base.method, base.w_lt1, base.beta, base.variant,
+        )  # fmt: skip
+    # factorial_rows(strong=True): the same four cells, all optimised at the top.
+    for m in ("mtbo", "bo", "ga"):
+        weak, strong = factorial_rows(m), factorial_rows(m, strong=True)
+        assert set(weak) == set(strong) and len(strong) == 4
+        assert {c: f"{weak[c]}_strong" for c in weak} == strong
+        assert all(DESIGN_ROWS[r].strong for r in strong.values())
+    plan = plan_experiment(
+        "retest", "smoke", seeds=[0], rows=list(STRONG_FACTORIAL_ROWS)
+    )
+    runs = {u.row: u for u in plan.units if isinstance(u, DesignUnit)}
+    assert set(runs) == set(STRONG_FACTORIAL_ROWS)
+    assert {u.sigma for u in runs.values()} == {0.9}
+    rob0 = runs["ga_wlt1_b1_rob0_strong"].describe()
+    assert rob0["policy"].startswith("fig5/VPush/rob0-pert1/") and rob0["w"] < 1
+    rob1 = runs["ga_w1_b1_rob1_strong"].describe()
+    assert rob1["policy"].startswith("fig5/VPush/rob1-pert1/") and rob1["w"] == 1
+    # Neither the factorial nor the stress kind picks them up by default.
+    for kind in ("factorial", "stress"):
+        units = plan_experiment(kind, "smoke", seeds=[0]).units
+        rows = {getattr(u, "row", None) for u in units}
+        assert not rows & set(STRONG_FACTORIAL_ROWS)
 
 
 def test_training_units_reserve_a_core_per_torch_thread() -> None:
