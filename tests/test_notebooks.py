@@ -23,7 +23,16 @@ import codesign.experiments
 
 NOTEBOOK_DIR = Path(__file__).resolve().parents[1] / "notebooks"
 # In the order a reader runs them (the experiment notebooks share one smoke root).
-NOTEBOOKS = ("tour", "fig5", "fig6", "table1", "fig7", "landscape", "cross_landscapes")
+NOTEBOOKS = (
+    "tour",
+    "fig5",
+    "fig6",
+    "table1",
+    "claims",
+    "fig7",
+    "landscape",
+    "cross_landscapes",
+)
 FIRST_CELL = 'SMOKE_TEST = os.environ.get("SMOKE_TEST", "0") == "1"'
 PUBLIC = {"codesign", "codesign.experiments", "codesign.policy", "codesign.bo"}
 CELL_TIMEOUT_S = 600
@@ -127,7 +136,7 @@ def test_notebook_runs_in_smoke_mode(
 @pytest.mark.slow
 # Table I and Fig. 7 only: the Fig. 5/6 cells call the same analysis and figure
 # functions, tested on this tree in tests/experiments (each kernel costs ~10 s).
-@pytest.mark.parametrize("name", ["table1", "fig7"])
+@pytest.mark.parametrize("name", ["table1", "claims", "fig7"])
 def test_notebook_full_mode_reads_a_tree_without_running(
     name: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -144,4 +153,7 @@ def test_notebook_full_mode_reads_a_tree_without_running(
     nb, _ = _execute(name, tmp_path / "run")
     assert sorted(p.relative_to(root) for p in root.rglob("*")) == before
     text = json.dumps([c.get("outputs", []) for c in nb.cells])
-    assert "cells complete with all 5 seeds" in text
+    if name == "claims":  # its sections say what the tree lacks
+        assert "factorial cells retested with all 5 seeds" in text
+    else:
+        assert "cells complete with all 5 seeds" in text
