@@ -57,8 +57,6 @@ from codesign.bo import OptimizationResult
 from codesign.experiments.config import (
     DESIGN_ROWS,
     FACTORIAL_METHODS,
-    STRONG_FACTORIAL_ROWS,
-    STRONG_ROWS,
     STRONG_SIGMAS,
     factorial_rows,
     short_name,
@@ -147,7 +145,9 @@ _SEED_RE = re.compile(r"^seed(\d+)$")
 _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
 _ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
 _STATS = ("mean", "std", "ci_low", "ci_high")
-_STRONG_ALL = {**STRONG_ROWS, **STRONG_FACTORIAL_ROWS}
+# Every row optimised and tested at the top of the sweep (STRONG_ROWS and
+# STRONG_FACTORIAL_ROWS, and any later one), from the rows' own flag.
+_STRONG_ALL = {name: row for name, row in DESIGN_ROWS.items() if row.strong}
 Series = Sequence[float] | np.ndarray  # a per-iteration (or per-seed) series of numbers
 #: One results tree, or several read as one (e.g. the paper's seeds in ``results`` and
 #: more seeds of some rows in another tree); a seed found in two of them is an error.
@@ -1860,8 +1860,9 @@ def stress_seeds(
 
 def training_sigmas(per_seed: pd.DataFrame) -> dict[str, float]:
     """Per env, the σ_ε the Table I runs optimised at: their retests' in a
-    :func:`stress_seeds` frame (the retests of the strong rows, :data:`STRONG_ROWS`
-    and :data:`STRONG_FACTORIAL_ROWS`, at the top of the sweep, do not count)."""
+    :func:`stress_seeds` frame (the retests of the strong rows, those with
+    :attr:`~codesign.experiments.config.Table1Row.strong`, at the top of the sweep, do
+    not count)."""
     own = per_seed[
         (per_seed["source"] == "retest") & ~per_seed["row"].isin(_STRONG_ALL)
     ]
