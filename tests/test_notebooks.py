@@ -47,6 +47,11 @@ def _kernel_env(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
         "MPLCONFIGDIR",
     ):
         monkeypatch.setenv(var, str(tmp_path / var.lower()))
+    # The notebooks' own temporary folders (figures, the tour's training run) go under
+    # pytest's tmp_path, which pytest prunes, instead of piling up in the system's.
+    tmp = tmp_path / "tmp"
+    tmp.mkdir(exist_ok=True)
+    monkeypatch.setenv("TMPDIR", str(tmp))
     # The kernel's inline backend shows the figures; the suite's Agg default would not.
     monkeypatch.delenv("MPLBACKEND", raising=False)
     monkeypatch.setenv("TQDM_DISABLE", "1")
