@@ -117,6 +117,7 @@ __all__ = [
     "q_e5",
     "q_s5",
     "retest_seeds",
+    "row_contrast",
     "run_metrics",
     "seed_test",
     "strong_vs_training",
@@ -1780,6 +1781,93 @@ def claim_a_factorial(
                     )
     cols = ["method", "env", "metric", "contrast", "n", "diff", "diff_std", "t", "p"]
     return pd.DataFrame(out, columns=cols)
+
+
+def row_contrast(
+    per_seed: pd.DataFrame,
+    plus: str | Sequence[str],
+    minus: str | Sequence[str],
+    *,
+    env: str | None = None,
+    metric: str = "q_e5",
+    seeds: Iterable[int] | None = None,
+    level: float = 0.95,
+) -> dict[str, Any]:
+    """Any two sets of rows against each other, paired by seed.
+
+    The factorial's contrasts (:func:`claim_a_factorial`) compare the cells of one
+    method; this compares whatever rows are asked for, across methods too (say, one
+    search's w = 1 row against the mean of two others'). A side of several rows is
+    their per-seed mean. Seeds pair the rows as in the factorial: the same seed index
+    is the same training seed, hence the same policy for rows of the same training
+    variant, and the same test rollout seeds.
+
+    Args:
+        per_seed: A :func:`table1_seeds` frame (incomplete runs are left out).
+        plus, minus: A row name or several.
+        env: The env to read, short or full id; needed when ``per_seed`` holds several.
+        metric: ``"q_e5"`` (default) or ``"q_s5"``.
+        seeds: Only these seeds (default: every seed that has all the rows).
+        level: The confidence level of the interval on the mean difference.
+
+    Returns:
+        ``plus`` and ``minus`` (the rows joined by ``" + "``), ``n`` (the paired
+        seeds), ``seeds``, ``diff`` (mean per-seed difference), ``diff_std``, ``t``,
+        ``p`` (two-sided paired t; NaN with fewer than two seeds or no spread),
+        ``ci_low`` and ``ci_high`` (Student's t interval at ``level``; NaN with fewer
+        than two seeds).
+
+    Raises:
+        ValueError: On an unknown metric, an empty side, a row that occurs on both
+            sides, a missing or unknown env, or a row ``per_seed`` does not hold.
+    """
+    if metric not in ("q_e5", "q_s5"):
+        raise ValueError(f"metric must be 'q_e5' or 'q_s5', not {metric!r}")
+    sides = [
+        [plus] if isinstance(plus, str) else list(plus),
+        [minus] if isinstance(minus, str) else list(minus),
+    ]
+    if not sides[0] or not sides[1]:
+        raise ValueError("each side needs at least one row")
+    if set(sides[0]) & set(sides[1]):
+        raise ValueError(f"rows on both sides: {sorted(set(sides[0]) & set(sides[1]))}")
+    done = per_seed.loc[per_seed["complete"].astype(bool)]
+    envs = sorted(set(done["env"]))
+    if env is None:
+        if len(envs) != 1:
+            raise ValueError(f"per_seed holds {len(envs)} envs {envs}: pass env=")
+        env = envs[0]
+    env = short_name(env)
+    if env not in envs:
+        raise ValueError(f"no complete run of env {env!r} in per_seed (it has {envs})")
+    here = done[done["env"] == env]
+    by_row = {}
+    for row in (*sides[0], *sides[1]):
+        vals = here[here["row"] == row].set_index("seed")[metric]
+        if vals.empty:
+            raise ValueError(f"no complete run of row {row!r} on {env}")
+        by_row[row] = vals
+    common = set.intersection(*(set(int(s) for s in v.index) for v in by_row.values()))
+    if seeds is not None:
+        common &= _seed_set(seeds)
+    keep = sorted(common)
+    d = np.array(
+        [
+            np.mean([float(by_row[r][s]) for r in sides[0]])
+            - np.mean([float(by_row[r][s]) for r in sides[1]])
+            for s in keep
+        ],
+        dtype=float,
+    )
+    rec: dict[str, Any] = dict(
+        plus=" + ".join(sides[0]), minus=" + ".join(sides[1]), seeds=keep, **_paired(d)
+    )
+    rec["ci_low"] = rec["ci_high"] = math.nan
+    if d.size > 1:
+        half = float(stats.t.ppf(0.5 + level / 2, d.size - 1)) * rec["diff_std"]
+        half /= math.sqrt(d.size)
+        rec["ci_low"], rec["ci_high"] = rec["diff"] - half, rec["diff"] + half
+    return rec
 
 
 # =====================================================================================

@@ -478,6 +478,70 @@ def test_factorial_cells_and_contrasts_equal_hand_computed() -> None:
     assert r2["diff"] == pytest.approx(-0.1) and math.isnan(r2["p"])
 
 
+def test_row_contrast_pairs_any_rows_by_seed_by_hand() -> None:
+    per_seed = pd.concat(
+        [
+            _factorial_seeds(),
+            pd.DataFrame(
+                [
+                    dict(
+                        env="VPush",
+                        row="mtbo_w1_b1",
+                        seed=s,
+                        complete=True,
+                        q_e5=v,
+                        q_s5=0.1,
+                    )
+                    for s, v in enumerate([0.70, 0.95, 0.60])
+                ]
+            ),
+        ],
+        ignore_index=True,
+    )
+    # One row against another: the objective | rob1-pert1 contrast of the factorial.
+    one = analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1_rob1")
+    ref = analysis.claim_a_factorial("unused", per_seed=per_seed, metrics=("q_e5",))
+    ref = ref[ref["method"] == "ga"].set_index("contrast").loc["objective | rob1-pert1"]
+    assert one["n"] == 3 and one["diff"] == pytest.approx(ref["diff"])
+    assert one["p"] == pytest.approx(ref["p"])
+    # Across methods, a side of two rows their per-seed mean, seed 3 (partial) out:
+    # (ga_w1_b1 + mtbo_w1_b1) / 2 - ga_wlt1_b1 = 0.0, 0.025, -0.0.
+    d = np.array([(0.90 + 0.70) / 2 - 0.80, (0.90 + 0.95) / 2 - 0.90, 0.70 - 0.70])
+    two = analysis.row_contrast(
+        per_seed, ["ga_w1_b1", "mtbo_w1_b1"], "ga_wlt1_b1", env="codesign/VPush-v0"
+    )
+    assert two["plus"] == "ga_w1_b1 + mtbo_w1_b1" and two["seeds"] == [0, 1, 2]
+    assert two["diff"] == pytest.approx(d.mean())
+    assert two["diff_std"] == pytest.approx(d.std(ddof=1))
+    half = 4.302652729911275 * d.std(ddof=1) / math.sqrt(3)  # t(0.975, 2 dof)
+    assert two["ci_low"] == pytest.approx(d.mean() - half)
+    assert two["ci_high"] == pytest.approx(d.mean() + half)
+    # The off-paper w < 1 cell lacks seed 2; seeds= restricts further.
+    assert analysis.row_contrast(per_seed, "ga_wlt1_b1_rob0", "ga_w1_b1")["n"] == 2
+    sub = analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1", seeds=[1, 2])
+    assert sub["seeds"] == [1, 2] and sub["diff"] == pytest.approx(-0.05)
+    one_seed = analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1", seeds=[0])
+    assert one_seed["n"] == 1 and math.isnan(one_seed["ci_low"])
+    assert math.isnan(one_seed["p"])
+    with pytest.raises(ValueError, match="no complete run of row"):
+        analysis.row_contrast(per_seed, "bo_w1_b1", "ga_w1_b1")
+    with pytest.raises(ValueError, match="both sides"):
+        analysis.row_contrast(per_seed, ["ga_w1_b1", "ga_wlt1_b1"], "ga_w1_b1")
+    with pytest.raises(ValueError, match="metric"):
+        analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1", metric="n_roll")
+    with pytest.raises(ValueError, match="at least one row"):
+        analysis.row_contrast(per_seed, [], "ga_w1_b1")
+    two_envs = pd.concat([per_seed, per_seed.assign(env="Catch")], ignore_index=True)
+    with pytest.raises(ValueError, match="pass env="):
+        analysis.row_contrast(two_envs, "ga_wlt1_b1", "ga_w1_b1")
+    assert analysis.row_contrast(two_envs, "ga_wlt1_b1", "ga_w1_b1", env="Catch")[
+        "diff"
+    ] == pytest.approx(ref_diff := np.mean([-0.1, 0.0, -0.1]))
+    assert ref_diff < 0
+    with pytest.raises(ValueError, match="no complete run of env"):
+        analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1", env="Scoop")
+
+
 def test_the_strong_factorial_reads_the_strong_cells_only() -> None:
     # The same hand-made cells, renamed to the strong rows, beside training-sigma
     # cells of other values: strong=True reads the former, the default the latter.
