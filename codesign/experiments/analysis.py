@@ -1812,7 +1812,8 @@ def row_contrast(
 
     Returns:
         ``plus`` and ``minus`` (the rows joined by ``" + "``), ``n`` (the paired
-        seeds), ``seeds``, ``diff`` (mean per-seed difference), ``diff_std``, ``t``,
+        seeds), ``seeds``, ``by_seed`` (seed -> difference, to combine contrasts
+        seed by seed), ``diff`` (mean per-seed difference), ``diff_std``, ``t``,
         ``p`` (two-sided paired t; NaN with fewer than two seeds or no spread),
         ``ci_low`` and ``ci_high`` (Student's t interval at ``level``; NaN with fewer
         than two seeds).
@@ -1860,7 +1861,11 @@ def row_contrast(
         dtype=float,
     )
     rec: dict[str, Any] = dict(
-        plus=" + ".join(sides[0]), minus=" + ".join(sides[1]), seeds=keep, **_paired(d)
+        plus=" + ".join(sides[0]),
+        minus=" + ".join(sides[1]),
+        seeds=keep,
+        by_seed=dict(zip(keep, d.tolist(), strict=True)),
+        **_paired(d),
     )
     rec["ci_low"] = rec["ci_high"] = math.nan
     if d.size > 1:

@@ -511,6 +511,8 @@ def test_row_contrast_pairs_any_rows_by_seed_by_hand() -> None:
         per_seed, ["ga_w1_b1", "mtbo_w1_b1"], "ga_wlt1_b1", env="codesign/VPush-v0"
     )
     assert two["plus"] == "ga_w1_b1 + mtbo_w1_b1" and two["seeds"] == [0, 1, 2]
+    assert list(two["by_seed"]) == [0, 1, 2]
+    assert list(two["by_seed"].values()) == pytest.approx(list(d))
     assert two["diff"] == pytest.approx(d.mean())
     assert two["diff_std"] == pytest.approx(d.std(ddof=1))
     half = 4.302652729911275 * d.std(ddof=1) / math.sqrt(3)  # t(0.975, 2 dof)
