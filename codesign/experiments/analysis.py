@@ -51,6 +51,7 @@ from typing import Any, Literal
 
 import numpy as np
 import pandas as pd
+from numpy.typing import ArrayLike
 from scipy import stats
 
 from codesign.bo import OptimizationResult
@@ -113,6 +114,7 @@ __all__ = [
     "load_table1_runs",
     "n_roll",
     "n_roll_summary",
+    "paired_differences",
     "paper_shortfalls",
     "q_e5",
     "q_s5",
@@ -121,6 +123,7 @@ __all__ = [
     "run_metrics",
     "seed_test",
     "strong_vs_training",
+    "t_interval",
     "table1",
     "table1_seeds",
     "time_to_target",
@@ -1865,13 +1868,8 @@ def row_contrast(
         minus=" + ".join(sides[1]),
         seeds=keep,
         by_seed=dict(zip(keep, d.tolist(), strict=True)),
-        **_paired(d),
+        **paired_differences(d, level=level),
     )
-    rec["ci_low"] = rec["ci_high"] = math.nan
-    if d.size > 1:
-        half = float(stats.t.ppf(0.5 + level / 2, d.size - 1)) * rec["diff_std"]
-        half /= math.sqrt(d.size)
-        rec["ci_low"], rec["ci_high"] = rec["diff"] - half, rec["diff"] + half
     return rec
 
 
@@ -2013,6 +2011,65 @@ def stress_cells(
                     )
     cols = ["method", "env", "sigma", "w_lt1", "policy", "row", "n_seeds", "seeds"]
     return pd.DataFrame(out, columns=[*cols, "q_e5_mean", "q_e5_std", "q_e5_se"])
+
+
+def t_interval(
+    mean: ArrayLike, std: ArrayLike, n: ArrayLike, level: float = 0.95
+) -> tuple[Any, Any]:
+    """Student's t interval on a mean from its sample std and size.
+
+    Works on scalars and, elementwise, on arrays or columns (say, a contrast frame's
+    ``diff``, ``diff_std`` and ``n``).
+
+    Args:
+        mean, std, n: The mean, the sample standard deviation (``ddof=1``) and the
+            number of values behind them.
+        level: The confidence level, in (0, 1).
+
+    Returns:
+        ``(low, high)``, NaN where ``n < 2``.
+
+    Raises:
+        ValueError: On a level outside (0, 1).
+    """
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must be in (0, 1), not {level!r}")
+    n = np.asarray(n, dtype=float)
+    ok = n > 1
+    df = np.where(ok, n - 1, 1.0)
+    half = stats.t.ppf(0.5 + level / 2, df) * np.asarray(std, dtype=float)
+    half = np.where(ok, half / np.sqrt(np.where(ok, n, 1.0)), np.nan)
+    mean = np.asarray(mean, dtype=float)
+    low, high = mean - half, mean + half
+    if low.ndim == 0:
+        return float(low), float(high)
+    return low, high
+
+
+def paired_differences(d: ArrayLike, level: float = 0.95) -> dict[str, Any]:
+    """The paired test of per-seed differences, with a t interval on their mean.
+
+    Args:
+        d: Per-seed differences (NaN is not dropped: pass finite values).
+        level: The confidence level of the interval.
+
+    Returns:
+        ``n``, ``diff`` (the mean), ``diff_std`` (``ddof=1``), ``t`` and ``p`` (the
+        two-sided one-sample t-test against 0; NaN with fewer than two values or no
+        spread), ``ci_low`` and ``ci_high`` (:func:`t_interval`; NaN with fewer than
+        two values).
+
+    Raises:
+        ValueError: On differences that are not one-dimensional, or a level outside
+            (0, 1).
+    """
+    d = np.asarray(d, dtype=float)
+    if d.ndim != 1:
+        raise ValueError(f"differences must be one-dimensional, not of shape {d.shape}")
+    rec: dict[str, Any] = _paired(d)
+    low, high = t_interval(rec["diff"], rec["diff_std"], d.size, level)
+    rec["ci_low"], rec["ci_high"] = low, high
+    return rec
 
 
 def _paired(d: np.ndarray) -> dict[str, float]:

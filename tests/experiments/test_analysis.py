@@ -544,6 +544,42 @@ def test_row_contrast_pairs_any_rows_by_seed_by_hand() -> None:
         analysis.row_contrast(per_seed, "ga_wlt1_b1", "ga_w1_b1", env="Scoop")
 
 
+def test_paired_differences_and_t_interval_by_hand() -> None:
+    d = [0.05, -0.01, 0.08, 0.02]
+    rec = analysis.paired_differences(d)
+    mean, sd = 0.035, float(np.std(d, ddof=1))
+    assert rec["n"] == 4 and rec["diff"] == pytest.approx(mean)
+    assert rec["diff_std"] == pytest.approx(sd)
+    # t = mean / (sd / sqrt(n)); two-sided p from t(3 dof); t(0.975, 3) = 3.18245.
+    t = mean / (sd / 2.0)
+    assert rec["t"] == pytest.approx(t)
+    assert rec["p"] == pytest.approx(2 * stats.t.sf(abs(t), 3))
+    half = 3.1824463052837078 * sd / 2.0
+    assert rec["ci_low"] == pytest.approx(mean - half)
+    assert rec["ci_high"] == pytest.approx(mean + half)
+    # A narrower level gives a narrower interval around the same mean.
+    lo90, hi90 = analysis.t_interval(mean, sd, 4, level=0.9)
+    assert rec["ci_low"] < lo90 < mean < hi90 < rec["ci_high"]
+    assert (lo90 + hi90) / 2 == pytest.approx(mean)
+    # Elementwise on columns, NaN where fewer than two values.
+    lo, hi = analysis.t_interval(
+        pd.Series([mean, 0.1]), pd.Series([sd, 0.2]), pd.Series([4, 1])
+    )
+    assert lo[0] == pytest.approx(rec["ci_low"]) and hi[0] == pytest.approx(
+        rec["ci_high"]
+    )
+    assert math.isnan(lo[1]) and math.isnan(hi[1])
+    # No spread: no test; one value: no interval either.
+    flat = analysis.paired_differences([0.02, 0.02, 0.02])
+    assert flat["diff"] == pytest.approx(0.02) and math.isnan(flat["p"])
+    one = analysis.paired_differences([0.3])
+    assert one["n"] == 1 and math.isnan(one["ci_low"]) and math.isnan(one["diff_std"])
+    with pytest.raises(ValueError, match="one-dimensional"):
+        analysis.paired_differences([[0.1, 0.2], [0.3, 0.4]])
+    with pytest.raises(ValueError, match="level"):
+        analysis.paired_differences(d, level=95)
+
+
 def test_the_strong_factorial_reads_the_strong_cells_only() -> None:
     # The same hand-made cells, renamed to the strong rows, beside training-sigma
     # cells of other values: strong=True reads the former, the default the latter.
