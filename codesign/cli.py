@@ -454,7 +454,13 @@ def build_parser() -> argparse.ArgumentParser:
         "at VALUE or spans LOW:HIGH with --grid points (its files end in "
         "-box-<label>)",
     )
-    p.add_argument("--backend", default="local", choices=["local", "ray"])
+    p.add_argument(
+        "--backend",
+        default="local",
+        choices=["local", "inline", "ray"],
+        help="local: a pool of --workers processes (default); inline: this process, "
+        "one unit after another (no worker start-up); ray: Ray tasks",
+    )
     p.add_argument("--ray-address", help="an existing Ray cluster (default: local Ray)")
     p.add_argument("--workers", type=int, default=1, help="units run at once")
     p.add_argument("--root", default="results", help="results tree (default results)")

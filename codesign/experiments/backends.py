@@ -1,4 +1,4 @@
-"""Where units run: a local process pool (the default) or Ray tasks.
+"""Where units run: a local process pool (the default), this process, or Ray tasks.
 
 A backend takes a unit and the results root, runs :func:`execute_unit` somewhere else
 than the runner's process, and hands back its outcome, a small dict:
@@ -9,6 +9,14 @@ the OOM killer): the runner retries such a unit alone once before it gives up.
 * :class:`LocalBackend`: ``concurrent.futures.ProcessPoolExecutor`` with the ``spawn``
   start method (no forked torch or simulator state), ``max_workers`` processes reused
   across units; a dead worker breaks the pool, which is rebuilt for the next unit.
+* :class:`InlineBackend` (``"inline"``): one unit after another in the caller's own
+  process, like a ``DataLoader`` with ``num_workers=0``: no worker start-up (a spawned
+  worker imports torch, TorchRL and BoTorch first, 7-10 s on this 2-core box), and
+  breakpoints, profilers and tracebacks reach into the unit. The unit runs with one
+  torch thread, as in a worker, and the caller's torch thread count and global RNG
+  states (``random``, NumPy, torch) are put back afterwards; a unit that kills the
+  interpreter (a segfault) takes the caller with it, so long runs are better off in a
+  pool.
 * :class:`RayBackend` (the optional ``ray`` extra, imported only here and only when
   chosen): each unit one ``ray.remote`` task reserving ``unit.cpus`` CPUs, on an
   existing cluster (``address``) or on a local Ray it starts bound to loopback with
@@ -50,6 +58,7 @@ except ImportError:  # not POSIX: units run without locks (best effort)
 __all__ = [
     "BACKENDS",
     "Backend",
+    "InlineBackend",
     "LocalBackend",
     "RayBackend",
     "UnitBusyError",
@@ -61,7 +70,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-BACKENDS: tuple[str, ...] = ("local", "ray")
+BACKENDS: tuple[str, ...] = ("local", "inline", "ray")
 Outcome = dict[str, Any]
 
 
@@ -272,6 +281,64 @@ class LocalBackend:
             self._pool = None
 
 
+@contextlib.contextmanager
+def _stdout_to_stderr() -> Iterator[None]:
+    """What a unit prints goes to stderr, as in a worker (the runner's stdout is for its
+    report): ``sys.stdout`` and, where there is one, file descriptor 1 (C libraries and
+    handlers bound to the process's stdout write there)."""
+    for stream in (sys.stdout, sys.__stdout__):
+        with contextlib.suppress(Exception):
+            stream.flush()  # type: ignore[union-attr]
+    saved: int | None = None
+    with contextlib.suppress(OSError):
+        saved = os.dup(1)
+        os.dup2(2, 1)
+    try:
+        with contextlib.redirect_stdout(sys.stderr):
+            yield
+    finally:
+        for stream in (sys.stdout, sys.__stdout__):
+            with contextlib.suppress(Exception):
+                stream.flush()  # type: ignore[union-attr]
+        if saved is not None:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+class InlineBackend:
+    """Units one after another in this process (see the module's docstring)."""
+
+    slots = 1
+
+    def submit(self, unit: Unit, root: Path) -> cf.Future[Outcome]:
+        import random
+
+        import numpy as np
+        import torch
+
+        threads = torch.get_num_threads()
+        # The legacy global NumPy stream is the caller's state a unit may draw from.
+        py_state, np_state = random.getstate(), np.random.get_state()  # noqa: NPY002
+        future: cf.Future[Outcome] = cf.Future()
+        try:
+            with _stdout_to_stderr(), torch.random.fork_rng(devices=[]):
+                future.set_result(execute_unit(unit, str(root)))
+        finally:
+            torch.set_num_threads(threads)
+            random.setstate(py_state)
+            np.random.set_state(np_state)  # noqa: NPY002
+        return future
+
+    def wait(self, handles: list[Any]) -> list[Any]:
+        return list(handles)  # submit returns done futures
+
+    def outcome(self, handle: Any, unit: Unit) -> Outcome:
+        return handle.result()
+
+    def close(self) -> None:
+        pass
+
+
 class RayBackend:
     """Each unit a Ray task, on an existing cluster or on a local Ray started here.
 
@@ -378,8 +445,8 @@ def check_backend(name: str, max_workers: int, ray_address: str | None) -> None:
     """Validate a backend choice before any work starts.
 
     Raises:
-        ValueError: an unknown backend, ``max_workers`` < 1, or an address without
-            Ray; the message says what to pass.
+        ValueError: an unknown backend, ``max_workers`` < 1 (or > 1 inline), or an
+            address without Ray; the message says what to pass.
     """
     if name not in BACKENDS:
         raise ValueError(f"unknown backend {name!r}; choose one of {list(BACKENDS)}")
@@ -389,15 +456,22 @@ def check_backend(name: str, max_workers: int, ray_address: str | None) -> None:
         or max_workers < 1
     ):
         raise ValueError(f"max_workers must be an integer >= 1, got {max_workers!r}")
+    if name == "inline" and max_workers != 1:
+        raise ValueError(
+            "the inline backend runs one unit at a time: pass max_workers=1 "
+            f"(got {max_workers!r}), or backend='local' for a pool"
+        )
     if ray_address is not None and name != "ray":
         raise ValueError("ray_address needs backend='ray'")
 
 
 def make_backend(
     name: str, max_workers: int = 1, *, ray_address: str | None = None
-) -> LocalBackend | RayBackend:
-    """A backend by name (``"local"`` or ``"ray"``); see :func:`check_backend`."""
+) -> LocalBackend | InlineBackend | RayBackend:
+    """A backend by name (one of :data:`BACKENDS`); see :func:`check_backend`."""
     check_backend(name, max_workers, ray_address)
     if name == "local":
         return LocalBackend(max_workers)
+    if name == "inline":
+        return InlineBackend()
     return RayBackend(max_workers, address=ray_address)

@@ -131,7 +131,7 @@ class ExperimentReport:
         kind: The experiment kind.
         preset: Its preset.
         root: The results root.
-        backend: ``"local"`` or ``"ray"``.
+        backend: ``"local"``, ``"inline"`` or ``"ray"``.
         max_workers: Units allowed in flight.
         units: One :class:`UnitResult` per planned unit, in plan order.
         wall_time_s: Seconds of the whole run.
@@ -548,7 +548,9 @@ def run_experiment(
             the preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
-        backend: ``"local"`` (a process pool) or ``"ray"``.
+        backend: ``"local"`` (a process pool), ``"inline"`` (this process, one
+            unit after another: no worker start-up; see
+            :mod:`codesign.experiments.backends`) or ``"ray"``.
         max_workers: Units in flight at once (local processes, or local Ray CPUs).
         ray_address: An existing Ray cluster; ``None`` starts a local Ray.
         progress: Draw a progress bar over units.

@@ -1,7 +1,8 @@
 """The experiment runner end to end: CLI, results tree, skip, recompute, kill, Ray.
 
 One smoke results tree (VPush, seed 0, the smoke budgets) is built once per module by
-the CLI in subprocesses: ``table1`` (which trains the two policies it needs first),
+the CLI in subprocesses (``table1`` through the default process pool, the others with
+``--backend inline``): ``table1`` (which trains the two policies it needs first),
 ``fig7`` (all reused), ``fig5`` (the two other variants), ``fig6``, ``retest``,
 GA's ``factorial`` and ``stress``, and a ``landscape`` of one policy. The other tests
 rerun, delete, kill and compare against it.
@@ -111,20 +112,18 @@ def same_training(a: Path, b: Path) -> None:
 def tree(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
     root = tmp_path_factory.mktemp("results")
     t0 = time.perf_counter()
+    # table1 through the default process pool; the others in the CLI's own process
+    # (--backend inline: no worker to start; the inline test below checks it computes
+    # what the pool does).
     reports = {"table1": cli("table1", *SMOKE, "--root", str(root))}
-    reports["fig7"] = cli("fig7", *SMOKE, "--root", str(root))
-    reports["fig5"] = cli("fig5", *SMOKE, "--root", str(root))
-    reports["fig6"] = cli("fig6", *SMOKE, "--root", str(root))
-    reports["retest"] = cli("retest", *SMOKE, "--root", str(root))
-    reports["factorial"] = cli(
-        "factorial", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
-    )
-    reports["stress"] = cli(
-        "stress", *SMOKE, "--rows", *GA_FACTORIAL, "--root", str(root)
-    )
-    reports["landscape"] = cli(
-        "landscape", *SMOKE, "--variants", "rob1-pert1", "--root", str(root)
-    )
+    here = (*SMOKE, "--root", str(root), "--backend", "inline")
+    reports["fig7"] = cli("fig7", *here)
+    reports["fig5"] = cli("fig5", *here)
+    reports["fig6"] = cli("fig6", *here)
+    reports["retest"] = cli("retest", *here)
+    reports["factorial"] = cli("factorial", *here, "--rows", *GA_FACTORIAL)
+    reports["stress"] = cli("stress", *here, "--rows", *GA_FACTORIAL)
+    reports["landscape"] = cli("landscape", *here, "--variants", "rob1-pert1")
     return {"root": root, "reports": reports, "seconds": time.perf_counter() - t0}
 
 
@@ -132,6 +131,7 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
     root, reports = tree["root"], tree["reports"]
     # table1 trained the two policies its rows need, then ran the seven rows.
     t1 = reports["table1"]
+    assert t1["backend"] == "local" and reports["fig5"]["backend"] == "inline"
     assert not t1["failed"] and not t1["blocked"] and not t1["skipped"]
     assert t1["ran"][:2] == [
         "fig5/VPush/rob1-pert1/seed0",
@@ -615,6 +615,37 @@ def test_killed_run_resumes_to_the_same_results(tree: dict, tmp_path: Path) -> N
     same_training(
         root / "fig5/VPush/rob1-pert1/seed0", ref / "fig5/VPush/rob1-pert1/seed0"
     )
+
+
+def test_inline_backend_matches_local(tree: dict, tmp_path: Path) -> None:
+    # A policy trained and a GA row optimised in this process (backend="inline") are
+    # the ones the tree's table1 computed in a pool worker; this process's torch
+    # threads and RNG states are as they were.
+    threads, rng = torch.get_num_threads(), torch.get_rng_state()
+    report = run_experiment(
+        "table1",
+        "smoke",
+        **SEL,
+        rows=["ga_wlt1_b1"],
+        root=tmp_path,
+        backend="inline",
+        progress=False,
+    )
+    assert report.backend == "inline"
+    assert report.ran == [
+        "fig5/VPush/rob1-pert1/seed0",
+        "table1/VPush/ga_wlt1_b1/seed0",
+    ]
+    assert torch.get_num_threads() == threads
+    assert torch.equal(torch.get_rng_state(), rng)
+    ref = tree["root"]
+    same_training(
+        tmp_path / "fig5/VPush/rob1-pert1/seed0", ref / "fig5/VPush/rob1-pert1/seed0"
+    )
+    key = "table1/VPush/ga_wlt1_b1/seed0.json"
+    here, pooled = (OptimizationResult.load(r / key) for r in (tmp_path, ref))
+    assert here.comparable() == pooled.comparable()
+    assert here.problem == pooled.problem
 
 
 @pytest.mark.ray

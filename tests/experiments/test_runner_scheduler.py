@@ -19,14 +19,15 @@ from codesign.experiments import (
     UnitResult,
     experiment_config,
 )
-from codesign.experiments.backends import LocalBackend, execute_unit
+from codesign.experiments.backends import InlineBackend, LocalBackend, execute_unit
 from codesign.experiments.runner import _Scheduler
 from codesign.experiments.units import Unit
 
 
 @dataclass(frozen=True)
 class FakeUnit(Unit):
-    """Writes ``<key>.json``; ``mode`` "fail" raises, "crash" kills its process."""
+    """Writes ``<key>.json``; ``mode`` "fail" raises, "crash" kills its process, "draw"
+    draws from the global RNGs and prints to stdout first."""
 
     name: str
     needs: tuple[str, ...] = ()
@@ -53,12 +54,22 @@ class FakeUnit(Unit):
             raise RuntimeError(f"{self.name} is broken")
         if self.mode == "crash":
             os._exit(3)
-        (root / f"{self.name}.json").write_text(json.dumps({"pid": os.getpid()}))
+        if self.mode == "draw":
+            import random
+
+            import numpy as np
+
+            random.random(), np.random.rand(), torch.rand(3)  # noqa: NPY002
+            print("unit chatter")
+            os.write(1, b"C-level chatter\n")
+        record = {"pid": os.getpid(), "threads": torch.get_num_threads()}
+        (root / f"{self.name}.json").write_text(json.dumps(record))
         return True
 
 
-class InlineBackend:
-    """Runs units in this process, in submission order (for scheduling tests)."""
+class RecordingBackend:
+    """Runs units in this process, in submission order, two slots, recording what was
+    submitted (for scheduling tests)."""
 
     slots = 2
 
@@ -111,7 +122,7 @@ def test_a_failure_blocks_its_dependants_only(tmp_path: Path) -> None:
         FakeUnit("e", needs=("a",)),
     ]
     (tmp_path / "a.json").write_text("{}")  # already complete
-    backend = InlineBackend()
+    backend = RecordingBackend()
     results = schedule(units, tmp_path, backend)
     status = {k: r.status for k, r in results.items()}
     assert status == {
@@ -148,6 +159,43 @@ def test_a_dying_worker_fails_only_its_unit(tmp_path: Path) -> None:
     assert os.getpid() not in pids  # the units ran in child processes
 
 
+def test_the_inline_backend_runs_units_here_and_puts_the_caller_back(
+    tmp_path: Path, capfd: pytest.CaptureFixture
+) -> None:
+    import random
+
+    import numpy as np
+
+    def draws() -> tuple[float, float, float]:
+        return random.random(), float(np.random.rand()), torch.rand(1).item()  # noqa: NPY002
+
+    def seed_all() -> None:
+        random.seed(1)
+        np.random.seed(2)  # noqa: NPY002 (the legacy global stream is the point)
+        torch.manual_seed(3)
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    seed_all()
+    expected = draws()
+    seed_all()
+    units = [FakeUnit("a", mode="draw"), FakeUnit("b", mode="fail"), FakeUnit("c")]
+    results = schedule(units, tmp_path, InlineBackend())
+    assert [results[k].status for k in "abc"] == ["ran", "failed", "ran"]
+    assert "b is broken" in (results["b"].error or "")
+    for k in "ac":  # in this process, with one torch thread as in a worker
+        record = json.loads((tmp_path / f"{k}.json").read_text())
+        assert record["pid"] == os.getpid() and record["threads"] == 1
+    # The unit's draws left the caller's thread count and RNG streams as they were.
+    assert torch.get_num_threads() == 2
+    assert draws() == expected
+    torch.set_num_threads(threads)
+    # What the unit printed went to stderr, as from a worker: stdout is the runner's.
+    out, err = capfd.readouterr()
+    assert "chatter" not in out
+    assert "unit chatter" in err and "C-level chatter" in err
+
+
 def test_backend_choices_are_validated() -> None:
     from codesign.experiments.backends import make_backend
 
@@ -155,6 +203,8 @@ def test_backend_choices_are_validated() -> None:
         make_backend("dask")
     with pytest.raises(ValueError, match="max_workers"):
         make_backend("local", 0)
+    with pytest.raises(ValueError, match="inline backend runs one unit at a time"):
+        make_backend("inline", 2)
     with pytest.raises(ValueError, match="ray_address needs backend='ray'"):
         make_backend("local", 1, ray_address="auto")
 
@@ -173,7 +223,7 @@ def test_a_unit_another_runner_holds_is_not_run_twice(tmp_path: Path) -> None:
         other.write("pid 12345 on elsewhere\n")
         other.flush()
         fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        results = schedule([FakeUnit("a"), FakeUnit("b")], tmp_path, InlineBackend())
+        results = schedule([FakeUnit("a"), FakeUnit("b")], tmp_path, RecordingBackend())
         assert results["a"].status == "failed" and results["b"].status == "ran"
         assert "UnitBusyError" in (results["a"].error or "")
         assert "pid 12345 on elsewhere" in (results["a"].error or "")
