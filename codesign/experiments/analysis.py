@@ -103,6 +103,7 @@ __all__ = [
     "fig6_points",
     "fig7_snapshots",
     "final_designs",
+    "iteration_seeds",
     "landscape",
     "landscape_coordinates",
     "landscape_cross",
@@ -128,6 +129,7 @@ __all__ = [
     "table1_seeds",
     "time_to_target",
     "training_sigmas",
+    "window_means",
 ]
 
 log = logging.getLogger(__name__)
@@ -1328,6 +1330,91 @@ def table1_seeds(
     return pd.DataFrame(rows, columns=cols)
 
 
+def iteration_seeds(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    rows: Iterable[str] | None = None,
+) -> pd.DataFrame:
+    """Every iteration of every optimisation run under ``<root>/table1``, long format:
+    the test success of d_i* (the protocol's test rollouts) as the search went on.
+
+    Table I reads two windows of this curve (Q_s5, Q_e5); this is all of it, to read
+    any other window (:func:`window_means`) or an effect over the budget.
+
+    Args:
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one in the trees).
+        rows: Only these rows (default: all).
+
+    Returns:
+        Columns ``env``, ``row``, ``method``, ``seed``, ``complete`` (the run's),
+        ``iteration`` (from 0), ``test_success``, ``rollouts_total`` (charged up to
+        the end of the iteration).
+    """
+    keep = None if rows is None else set(rows)
+    out = []
+    for (env, row), runs in load_table1_runs(root, envs=envs).items():
+        if keep is not None and row not in keep:
+            continue
+        spec = _ROW_BY_NAME.get(row)
+        for seed, (res, done) in runs.items():
+            y, r = res.test_successes, res.rollouts_total
+            method = spec.method if spec else res.method
+            out += [
+                dict(
+                    env=env,
+                    row=row,
+                    method=method,
+                    seed=seed,
+                    complete=bool(done),
+                    iteration=i,
+                    test_success=float(y[i]),
+                    rollouts_total=int(r[i]),
+                )
+                for i in range(len(y))
+            ]
+    cols = ["env", "row", "method", "seed", "complete", "iteration", "test_success"]
+    return pd.DataFrame(out, columns=[*cols, "rollouts_total"])
+
+
+def window_means(
+    curves: pd.DataFrame, windows: Mapping[str, tuple[int, int]]
+) -> pd.DataFrame:
+    """Per run, the mean test success of d_i* over iteration windows.
+
+    Args:
+        curves: An :func:`iteration_seeds` frame.
+        windows: ``{name: (start, stop)}``, iterations ``start`` to ``stop - 1`` (as
+            ``range``); ``(0, 5)`` is Q_s5's window, ``(T - 5, T)`` Q_e5's of a run of
+            T iterations.
+
+    Returns:
+        One row per run: ``env``, ``row``, ``method``, ``seed``, ``complete``, then
+        one column per window (NaN where the run has none of its iterations; a run
+        that stops inside a window is averaged over the iterations it has, and such
+        a partial run is not ``complete``). :func:`row_contrast` takes it, a window's
+        name as ``metric``.
+
+    Raises:
+        ValueError: On an empty window or a name that is one of the frame's columns.
+    """
+    keys = ["env", "row", "method", "seed", "complete"]
+    for name, (start, stop) in windows.items():
+        if name in keys or name in curves.columns:
+            raise ValueError(f"window name {name!r} is a column name; choose another")
+        if not 0 <= start < stop:
+            raise ValueError(
+                f"window {name!r}: need 0 <= start < stop, got {start, stop}"
+            )
+    out = curves[keys].drop_duplicates().reset_index(drop=True)
+    for name, (start, stop) in windows.items():
+        inside = curves[(curves["iteration"] >= start) & (curves["iteration"] < stop)]
+        means = inside.groupby(keys[:4])["test_success"].mean().rename(name)
+        out = out.merge(means.reset_index(), on=keys[:4], how="left")
+    return out
+
+
 def bootstrap_ci(
     values: Series,
     *,
@@ -1806,10 +1893,12 @@ def row_contrast(
     variant, and the same test rollout seeds.
 
     Args:
-        per_seed: A :func:`table1_seeds` frame (incomplete runs are left out).
+        per_seed: A :func:`table1_seeds` or :func:`window_means` frame (incomplete
+            runs are left out).
         plus, minus: A row name or several.
         env: The env to read, short or full id; needed when ``per_seed`` holds several.
-        metric: ``"q_e5"`` (default) or ``"q_s5"``.
+        metric: The column to contrast: ``"q_e5"`` (default), ``"q_s5"``, or a
+            window of :func:`window_means` (whose frame ``per_seed`` then is).
         seeds: Only these seeds (default: every seed that has all the rows).
         level: The confidence level of the interval on the mean difference.
 
@@ -1825,8 +1914,11 @@ def row_contrast(
         ValueError: On an unknown metric, an empty side, a row that occurs on both
             sides, a missing or unknown env, or a row ``per_seed`` does not hold.
     """
-    if metric not in ("q_e5", "q_s5"):
-        raise ValueError(f"metric must be 'q_e5' or 'q_s5', not {metric!r}")
+    if metric not in per_seed.columns:
+        raise ValueError(
+            f"metric {metric!r} is not a column of per_seed (it has "
+            f"{[c for c in per_seed.columns if c not in ('env', 'row', 'seed')]})"
+        )
     sides = [
         [plus] if isinstance(plus, str) else list(plus),
         [minus] if isinstance(minus, str) else list(minus),

@@ -1222,3 +1222,43 @@ def test_landscape_trend_by_hand(tmp_path: Path) -> None:
         analysis.landscape_trend(frame, "width")
     with pytest.raises(ValueError, match="y must be one of"):
         analysis.landscape_trend(frame, "kappa", y="s_w")
+
+
+def test_iteration_windows_and_their_contrast_by_hand(tree: Path) -> None:
+    curves = analysis.iteration_seeds(tree, envs=["VPush"], rows=["mtbo_w1_b1"])
+    assert set(curves["row"]) == {"mtbo_w1_b1"} and set(curves["method"]) == {"mtbo"}
+    assert len(curves) == 3 * BUDGET + 4  # seeds 0-2 whole, seed 3 stopped at 4
+    s1 = curves[curves["seed"] == 1].sort_values("iteration")
+    assert list(s1["test_success"]) == pytest.approx(HIST[("mtbo_w1_b1", 1)])
+    assert list(s1["rollouts_total"]) == [15 * (i + 1) for i in range(BUDGET)]
+    assert not curves.loc[curves["seed"] == 3, "complete"].any()
+
+    rows = ["mtbo_wlt1_b1", "mtbo_w1_b1"]
+    both = analysis.iteration_seeds(tree, envs=["VPush"], rows=rows)
+    means = analysis.window_means(both, {"early": (2, 5), "end": (7, 12)})
+    m = means.set_index(["row", "seed"])
+    h = HIST[("mtbo_wlt1_b1", 0)]
+    assert m.loc[("mtbo_wlt1_b1", 0), "early"] == pytest.approx(np.mean(h[2:5]))
+    assert m.loc[("mtbo_wlt1_b1", 0), "end"] == pytest.approx(np.mean(h[7:12]))
+    # The partial seed 3 has iterations 2-3 of the early window and none of the end.
+    assert m.loc[("mtbo_w1_b1", 3), "early"] == pytest.approx(0.2)
+    assert math.isnan(m.loc[("mtbo_w1_b1", 3), "end"])
+    # The end window of a 12-iteration run is Q_e5's: the same as table1_seeds'.
+    per_seed = analysis.table1_seeds(tree, envs=["VPush"]).set_index(["row", "seed"])
+    for key in [("mtbo_wlt1_b1", s) for s in range(3)]:
+        assert m.loc[key, "end"] == pytest.approx(per_seed.loc[key, "q_e5"])
+    # A window is a metric of row_contrast: w < 1 minus w = 1 early, seeds 0-2 (the
+    # partial seed 3 out): per seed the means of iterations 2-4.
+    d = [
+        np.mean(HIST[("mtbo_wlt1_b1", s)][2:5]) - np.mean(HIST[("mtbo_w1_b1", s)][2:5])
+        for s in range(3)
+    ]
+    c = analysis.row_contrast(means, "mtbo_wlt1_b1", "mtbo_w1_b1", metric="early")
+    assert c["seeds"] == [0, 1, 2] and c["diff"] == pytest.approx(np.mean(d))
+    assert c["diff_std"] == pytest.approx(np.std(d, ddof=1))
+    with pytest.raises(ValueError, match="start < stop"):
+        analysis.window_means(both, {"w": (5, 5)})
+    with pytest.raises(ValueError, match="column name"):
+        analysis.window_means(both, {"seed": (0, 5)})
+    with pytest.raises(ValueError, match="not a column"):
+        analysis.row_contrast(means, "mtbo_wlt1_b1", "mtbo_w1_b1", metric="late")
