@@ -14,3 +14,6 @@ for _var in ("IPYTHONDIR", "JUPYTER_RUNTIME_DIR", "JUPYTER_DATA_DIR", "MPLCONFIG
     os.environ.setdefault(_var, os.path.join(_TMP, _var.lower()))
 os.environ.setdefault("RAY_AUTH_MODE", "disabled")
 os.environ.setdefault("MPLBACKEND", "Agg")
+# As `import codesign` sets it (see there), but before any test module imports torch:
+# the two pytest workers share two cores, where spinning OpenMP threads cost 2x.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
