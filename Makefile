@@ -20,11 +20,12 @@ demo: $(STAMP)
 scripted: $(STAMP)
 	$(BIN)/codesign demo --out out/scripted
 
-# Two pytest workers (the idle 2-core VM: 892 s; one process: 1291 s, CI 1453 s);
-# --dist loadfile keeps each test file in one worker, so a module's fixtures (the
-# runner's smoke tree, the notebooks' shared smoke root) are built once, in order.
+# Two pytest workers on the 2-core VM; --dist loadfile keeps each test file in one
+# worker, so a module's fixtures (the runner's smoke tree, the notebooks' shared smoke
+# root) are built once, in order; --no-loadscope-reorder keeps the file order that
+# tests/conftest.py sets (the longest files first, on different workers).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 lint: $(STAMP)
 	$(BIN)/ruff check codesign tests benchmarks
