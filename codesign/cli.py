@@ -249,11 +249,15 @@ def _parse_box(
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
+    from codesign.experiments.backends import check_backend
     from codesign.experiments.runner import (
         ExperimentError,
         plan_experiment,
         run_experiment,
     )
+
+    # A dry run refuses what the run would (say, --backend inline --workers 2).
+    check_backend(args.backend, args.workers, args.ray_address)
 
     selection = {
         "envs": args.env,

@@ -713,6 +713,9 @@ def test_dry_run_plans_a_landscape_grid(
     assert unit["unit"]["grid"] == 3 and unit["unit"]["stream"] == 2
     assert main(["experiment", "fig6", "--grid", "3", "--dry-run"]) == 2
     assert "grid applies to kind landscape" in capsys.readouterr().err
+    inline2 = ["experiment", "fig5", "--backend", "inline", "--workers", "2"]
+    assert main([*inline2, "--dry-run", "--root", str(tmp_path)]) == 2
+    assert "inline backend runs one unit at a time" in capsys.readouterr().err
     # --box: a sub-box, keyed by it; a bad spec is a one-line error.
     box = ["--box", "l6=0.06", "kappa=15:30", "--root", str(tmp_path)]
     assert main([*args, *box, "--dry-run"]) == 0
