@@ -286,9 +286,13 @@ def _stdout_to_stderr() -> Iterator[None]:
     """What a unit prints goes to stderr, as in a worker (the runner's stdout is for its
     report): ``sys.stdout`` and, where there is one, file descriptor 1 (C libraries and
     handlers bound to the process's stdout write there)."""
-    for stream in (sys.stdout, sys.__stdout__):
-        with contextlib.suppress(Exception):
-            stream.flush()  # type: ignore[union-attr]
+
+    def flush() -> None:  # what is buffered goes where it was written for
+        for stream in (sys.stdout, sys.__stdout__):
+            with contextlib.suppress(Exception):
+                stream.flush()  # type: ignore[union-attr]
+
+    flush()
     saved: int | None = None
     with contextlib.suppress(OSError):
         saved = os.dup(1)
@@ -297,9 +301,7 @@ def _stdout_to_stderr() -> Iterator[None]:
         with contextlib.redirect_stdout(sys.stderr):
             yield
     finally:
-        for stream in (sys.stdout, sys.__stdout__):
-            with contextlib.suppress(Exception):
-                stream.flush()  # type: ignore[union-attr]
+        flush()
         if saved is not None:
             os.dup2(saved, 1)
             os.close(saved)
