@@ -200,7 +200,8 @@ class DesignSpace:
             arr = arr.reshape(1)
         if arr.shape != (self.dim,):
             raise ValueError(
-                f"design must have {self.dim} values {list(self.names)}, got shape "
+                f"design must have {self.dim} value{'s' if self.dim != 1 else ''} "
+                f"{list(self.names)}, got shape "
                 f"{arr.shape}"
             )
         return arr

@@ -59,6 +59,12 @@ def test_validate_rejects(
         assert fragment in str(err.value)
 
 
+def test_a_one_parameter_space_counts_its_value_in_the_singular() -> None:
+    one = DesignSpace([Parameter("alpha3", 0.2, 2.9, unit="rad")])
+    with pytest.raises(ValueError, match=r"must have 1 value \['alpha3'\], got shape"):
+        one.validate([0.5, 0.6])
+
+
 def test_constraint_violation_names_constraint_and_bounds() -> None:
     space = DesignSpace(
         [Parameter("a", 0.0, 1.0), Parameter("b", 0.0, 1.0)],

@@ -48,19 +48,28 @@ Task = int | float
 TRUE_TASK_GRID = 101
 
 
+#: What each end of a weight in [0, 1] means, for the error of :func:`check_fraction`.
+_FRACTION_ENDS = {
+    "beta": "beta=1 scores the mean over tasks only, beta=0 the worst task only",
+    "w": "w=1 scores success only, w=0 robustness only",
+}
+
+
 def check_fraction(name: str, value: float) -> float:
     """Return ``value`` as a float if it lies in [0, 1], else raise ``ValueError``.
 
-    Used for the design-score weight β and the performance-score weight w.
+    Used for the design-score weight β and the performance-score weight w; the error
+    says what the two ends mean for those names.
     """
     try:
         x = float(value)
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a number in [0, 1], got {value!r}") from exc
     if not (math.isfinite(x) and 0.0 <= x <= 1.0):
+        ends = _FRACTION_ENDS.get(name)
         raise ValueError(
-            f"{name} = {value!r} is outside [0, 1]; pass a value between 0 and 1 "
-            f"({name}=1 weights the mean fully, {name}=0 not at all)"
+            f"{name} = {value!r} is outside [0, 1]; pass a value between 0 and 1"
+            + (f" ({ends})" if ends else "")
         )
     return x
 

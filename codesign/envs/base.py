@@ -213,7 +213,8 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         if len(values) != self.action_dim:
             raise ValueError(
-                f"action must have {self.action_dim} values, got {len(values)}"
+                f"action must have {self.action_dim} "
+                f"value{'s' if self.action_dim != 1 else ''}, got {len(values)}"
             )
         if not math.isfinite(sum(values)):  # one check for the common case
             for x in values:

@@ -7,7 +7,14 @@ import sys
 
 import pytest
 
-from codesign.bo import BOConfig, GAConfig, MTBOConfig, RandomSearchConfig, optimize
+from codesign.bo import (
+    BOConfig,
+    GAConfig,
+    MTBOConfig,
+    RandomSearchConfig,
+    check_fraction,
+    optimize,
+)
 
 
 def test_unknown_method(finite2) -> None:
@@ -21,6 +28,22 @@ def test_beta_outside_unit_interval(finite2, beta) -> None:
         ValueError, match=r"beta = .* is outside \[0, 1\]; pass a value"
     ):
         optimize(finite2, "ga", budget=3, beta=beta, seed=0)
+
+
+def test_a_weight_outside_unit_interval_says_what_its_ends_mean() -> None:
+    # Each weight's error names its own ends: w weighs success against robustness,
+    # beta the mean over tasks against the worst task.
+    with pytest.raises(ValueError, match=r"w = 1\.2 .*\(w=1 scores success only, w=0"):
+        check_fraction("w", 1.2)
+    with pytest.raises(ValueError, match=r"\(beta=1 scores the mean over tasks only"):
+        check_fraction("beta", -0.5)
+    with pytest.raises(
+        ValueError,
+        match=r"q = 2 is outside \[0, 1\]; pass a value "
+        r"between 0 and 1$",
+    ):
+        check_fraction("q", 2)
+    assert check_fraction("w", 1) == 1.0
 
 
 @pytest.mark.parametrize("budget", [0, -2, 2.5, True])

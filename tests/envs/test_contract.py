@@ -285,8 +285,11 @@ def test_actions_are_checked_and_clipped(env_id: str) -> None:
         assert np.array_equal(ra[0], rb[0]) and ra[1] == rb[1]
         if ra[2] or ra[3]:
             break
-    for bad in (np.full(dim, np.nan), np.full(dim, np.inf), np.zeros(dim + 1)):
-        with pytest.raises(ValueError, match="action must"):
+    for bad in (np.full(dim, np.nan), np.full(dim, np.inf)):
+        with pytest.raises(ValueError, match="action must be finite"):
             big.step(bad)
+    count = f"{dim} value" + ("s" if dim > 1 else "")  # Catch's is one value
+    with pytest.raises(ValueError, match=rf"action must have {count}, got {dim + 1}$"):
+        big.step(np.zeros(dim + 1))
     big.close()
     clipped.close()
