@@ -31,24 +31,52 @@ __all__ = ["main", "resolve_env_id"]
 log = logging.getLogger("codesign")
 
 
-def resolve_env_id(name: str) -> str:
+def resolve_env_id(name: str, *, registered: bool = True) -> str:
     """``"VPush"``, ``"vpush"`` or ``"codesign/VPush-v0"`` -> ``"codesign/VPush-v0"``.
 
+    With ``registered`` (the default), a full id of any other registered
+    :class:`~codesign.envs.base.CodesignEnv` is returned as given, including the
+    ``"module:my/Env-v0"`` form that imports the module which registers it
+    (docs/extending.md).
+
     Raises:
-        SystemExit: with the list of known environments, for an unknown name.
+        SystemExit: with the list of known environments, for an unknown name, or
+            with the reason a registered id cannot be used.
     """
-    from codesign.envs import ENV_IDS
+    from codesign.envs import ENV_IDS, env_class
 
     if name in ENV_IDS:
         return name
+    if registered and ("/" in name or ":" in name):
+        from gymnasium.envs.registration import registry
+
+        if ":" in name or name in registry:
+            try:
+                env_class(name)
+            except (ImportError, ValueError) as exc:
+                raise SystemExit(f"environment {name!r}: {exc}") from None
+            return name
     by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
     key = name.split("/")[-1].split("-v")[0].lower()
     if key in by_short:
         return by_short[key]
+    extra = (
+        ", or the id of a registered CodesignEnv ('module:my/Env-v0' imports "
+        "the module that registers it)"
+        if registered
+        else ""
+    )
     raise SystemExit(
         f"unknown environment {name!r}; choose one of "
         + ", ".join(i.split("/")[-1].split("-v")[0] for i in ENV_IDS)
+        + extra
     )
+
+
+_ENV_HELP = (
+    "environment, e.g. VPush or codesign/VPush-v0, or the id of your own registered "
+    "CodesignEnv as module:my/Env-v0 (docs/extending.md)"
+)
 
 
 # -- demo ------------------------------------------------------------------------
@@ -59,7 +87,11 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         Path(args.out),
         episodes=args.episodes,
         seed=args.seed,
-        env_ids=[resolve_env_id(e) for e in args.env] if args.env else None,
+        env_ids=(
+            [resolve_env_id(e, registered=False) for e in args.env]
+            if args.env
+            else None
+        ),
     )
     print(json.dumps(summary, indent=2))
     return 0
@@ -313,7 +345,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="train a universal PPO policy",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    p.add_argument("env", help="environment, e.g. VPush or codesign/VPush-v0")
+    p.add_argument("env", help=_ENV_HELP)
     p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
     p.add_argument("--out", help="output folder (default runs/<Env>-seed<seed>)")
     p.add_argument(
@@ -347,7 +379,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_evaluate)
 
     p = sub.add_parser("optimize", help="optimise a tool design with a frozen policy")
-    p.add_argument("env", help="environment, e.g. VPush")
+    p.add_argument("env", help=_ENV_HELP)
     p.add_argument("--method", default="mtbo", choices=["mtbo", "bo", "ga", "random"])
     p.add_argument("--budget", type=int, help="iterations (default: the paper's)")
     p.add_argument("--w", type=float, help="weight of success in S_w (default: env's)")

@@ -33,6 +33,22 @@ def test_resolve_env_id() -> None:
         resolve_env_id("Pong")
 
 
+def test_resolve_env_id_takes_a_registered_codesign_env_only() -> None:
+    # Any registered CodesignEnv is taken as given (docs/extending.md runs one through
+    # the CLI); another kind of env, or a module that does not import, is refused.
+    assert resolve_env_id("codesign.envs:codesign/VPush-v0") == (
+        "codesign.envs:codesign/VPush-v0"
+    )
+    with pytest.raises(SystemExit, match=r"'CartPole-v1'.*not a CodesignEnv"):
+        resolve_env_id("gymnasium.envs.classic_control:CartPole-v1")
+    with pytest.raises(SystemExit, match="No module named 'no_such_env_module'"):
+        resolve_env_id("no_such_env_module:my/Env-v0")
+    # The experiment runner's presets are the paper's envs': there it is refused.
+    assert resolve_env_id("codesign/VPush-v0", registered=False) == "codesign/VPush-v0"
+    with pytest.raises(SystemExit, match=r"unknown environment 'my_envs:my/Reach-v0'"):
+        resolve_env_id("my_envs:my/Reach-v0", registered=False)
+
+
 def test_train_help_is_generated_from_the_config() -> None:
     text = build_parser().parse_args(["train", "VPush"])  # parses
     assert text.env == "VPush"

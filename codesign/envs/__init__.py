@@ -13,7 +13,14 @@ from gymnasium.envs.registration import register, registry
 if TYPE_CHECKING:
     from codesign.envs.base import CodesignEnv
 
-__all__ = ["ENV_IDS", "env_class"]
+__all__ = [
+    "CHECKS",
+    "ENV_IDS",
+    "ContractError",
+    "check_contract",
+    "env_class",
+    "same_env",
+]
 
 # (id, entry point, max_episode_steps). The time limit lives here, never in `step`.
 _REGISTRY: tuple[tuple[str, str, int], ...] = (
@@ -30,14 +37,49 @@ for _env_id, _entry_point, _max_steps in _REGISTRY:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)
 
 
+def same_env(a: str, b: str) -> bool:
+    """Whether two env ids name the same registration (``"mod:my/Env-v0"`` and
+    ``"my/Env-v0"`` do: the module part only says what to import)."""
+    return a.rpartition(":")[2] == b.rpartition(":")[2]
+
+
 def env_class(env_id: str) -> type[CodesignEnv]:
     """The environment class registered under ``env_id`` (imports its module).
 
     Its class attributes (``design_space``, ``task_space``, ...) describe the env
-    without building one.
-    """
-    from gymnasium.envs.registration import load_env_creator, spec
+    without building one. ``env_id`` may name the module that registers it, as
+    ``gymnasium.make`` allows: ``"my_package.envs:my/Reach-v0"`` imports
+    ``my_package.envs`` first. That form works in spawned workers too, which import
+    nothing of the caller's.
 
-    entry = spec(env_id).entry_point
+    Raises:
+        ValueError: an id that nothing registers (after importing its module), or an
+            env that is not a :class:`~codesign.envs.base.CodesignEnv`.
+    """
+    import importlib
+
+    from gymnasium.envs.registration import load_env_creator, registry
+
+    from codesign.envs.base import CodesignEnv
+
+    module, _, name = env_id.rpartition(":")
+    if module:
+        importlib.import_module(module)
+    if name not in registry:
+        raise ValueError(
+            f"no environment is registered as {name!r}; register a CodesignEnv "
+            "subclass with gymnasium.register, or pass 'module:id' to import the "
+            "module that registers it"
+        )
+    entry = registry[name].entry_point
     cls = load_env_creator(entry) if isinstance(entry, str) else entry
+    if not (isinstance(cls, type) and issubclass(cls, CodesignEnv)):
+        raise ValueError(
+            f"{name!r} is registered to {entry!r}, which is not a CodesignEnv; "
+            "codesign trains and scores subclasses of codesign.envs.base.CodesignEnv"
+        )
     return cast("type[CodesignEnv]", cls)
+
+
+# After env_class: the checker imports it (and no simulator).
+from codesign.envs.checker import CHECKS, ContractError, check_contract  # noqa: E402

@@ -298,7 +298,7 @@ def _resolve_env(name: str) -> str:
     from codesign.cli import resolve_env_id
 
     try:
-        return resolve_env_id(name)
+        return resolve_env_id(name, registered=False)
     except SystemExit as exc:
         raise ValueError(str(exc)) from None
 

@@ -29,9 +29,16 @@ from codesign.bo import (
     optimize,
 )
 from codesign.bo.problem import Task
+from codesign.envs import same_env
 from codesign.policy import PolicyEvaluator, UniversalPolicy
 
-__all__ = ["PAPER_SETTINGS", "PaperSettings", "PolicyDesignProblem", "optimize_design"]
+__all__ = [
+    "DEFAULT_SETTINGS",
+    "PAPER_SETTINGS",
+    "PaperSettings",
+    "PolicyDesignProblem",
+    "optimize_design",
+]
 
 log = logging.getLogger(__name__)
 
@@ -63,6 +70,10 @@ PAPER_SETTINGS: dict[str, PaperSettings] = {
     "codesign/PandaUPush-v0": PaperSettings(20, 25, 50, 0.8),
     "codesign/Scoop-v0": PaperSettings(10, 25, 30, 0.5),
 }
+
+
+#: The settings of an env outside the paper (a user's own): those of Catch and VPush.
+DEFAULT_SETTINGS = PaperSettings(15, 25, 50, 0.5)
 
 
 class PolicyDesignProblem(DesignProblem):
@@ -129,7 +140,7 @@ def _resolve_policy(
         return UniversalPolicy.pretrained(env_id)
     if not isinstance(policy, UniversalPolicy):
         policy = UniversalPolicy.load(policy)
-    if policy.env_id != env_id:
+    if not same_env(policy.env_id, env_id):
         raise ValueError(
             f"the policy was trained on {policy.env_id!r}, not {env_id!r}; pass a "
             f"policy for {env_id!r} or leave policy=None for the shipped one"
@@ -159,7 +170,11 @@ def optimize_design(
     """Optimise the tool design of an environment with a frozen universal policy.
 
     Args:
-        env: Environment, e.g. ``"VPush"`` or ``"codesign/VPush-v0"``.
+        env: Environment, e.g. ``"VPush"`` or ``"codesign/VPush-v0"``, or the id of
+            any registered :class:`~codesign.envs.base.CodesignEnv`, such as
+            ``"my_envs:my/Reach-v0"`` (``module:id`` imports the module that
+            registers it; docs/extending.md). Such an env needs ``policy`` and takes
+            :data:`DEFAULT_SETTINGS` where the paper has none.
         method: ``"mtbo"`` (the paper's multi-task BO), ``"bo"`` (Ax BO on the task
             mean), ``"ga"`` (genetic algorithm) or ``"random"``.
         policy: A :class:`UniversalPolicy` or checkpoint path; ``None`` uses the policy
@@ -198,7 +213,7 @@ def optimize_design(
         raise ValueError(str(exc)) from None
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {sorted(METHODS)}")
-    settings = PAPER_SETTINGS.get(env_id, PaperSettings(15, 25, 50, 0.5))
+    settings = PAPER_SETTINGS.get(env_id, DEFAULT_SETTINGS)
     w = settings.w if w is None else check_fraction("w", w)
     beta = check_fraction("beta", beta)
     budget = settings.iterations if budget is None else budget

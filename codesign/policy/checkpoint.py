@@ -19,6 +19,7 @@ from typing import Any
 import torch
 
 from codesign._io import atomic_write, package_versions
+from codesign.envs import same_env
 
 __all__ = [
     "FORMAT",
@@ -94,7 +95,7 @@ def load_checkpoint(
     missing = [k for k in _REQUIRED if k not in payload]
     if missing:
         raise CheckpointError(f"checkpoint {path} lacks the entries {missing}")
-    if env_id is not None and payload["env_id"] != env_id:
+    if env_id is not None and not same_env(payload["env_id"], env_id):
         raise CheckpointError(
             f"checkpoint {path} holds a policy for {payload['env_id']!r}, not "
             f"{env_id!r}; pass a checkpoint trained on {env_id!r}"

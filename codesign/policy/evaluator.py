@@ -45,7 +45,8 @@ from typing import Any, cast
 import gymnasium as gym
 import numpy as np
 
-from codesign.envs import env_class  # (importing codesign.envs registers the envs)
+# Importing codesign.envs registers the envs.
+from codesign.envs import env_class, same_env
 from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
@@ -148,7 +149,7 @@ class PolicyEvaluator:
         if not isinstance(policy, UniversalPolicy):
             policy = UniversalPolicy.load(policy, env_id=env_id)
         self.env_id = env_id or policy.env_id
-        if policy.env_id != self.env_id:
+        if not same_env(policy.env_id, self.env_id):
             raise ValueError(
                 f"the policy was trained on {policy.env_id!r}, not {self.env_id!r}; "
                 f"pass a policy for {self.env_id!r}"

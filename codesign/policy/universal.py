@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from codesign.envs import same_env
 from codesign.policy.checkpoint import CheckpointError, load_checkpoint
 from codesign.policy.config import PPOConfig
 from codesign.policy.networks import GaussianHead
@@ -99,7 +100,7 @@ class UniversalPolicy:
         spec_id = getattr(getattr(env, "spec", None), "id", None) or getattr(
             getattr(base, "spec", None), "id", None
         )
-        if spec_id is not None and spec_id != self.env_id:
+        if spec_id is not None and not same_env(spec_id, self.env_id):
             raise ValueError(
                 f"this policy is for {self.env_id!r}, the env is {spec_id!r}"
             )

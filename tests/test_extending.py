@@ -1,0 +1,89 @@
+"""docs/extending.md runs as written: its env module, its script and its shell command.
+
+The guide's code blocks are extracted and run in a fresh folder, in a subprocess, with
+its sizes (frames, budgets) cut down; each cut is asserted to have matched, so the guide
+cannot drift from what this test runs. Run at full size with
+``python tests/test_extending.py OUT_DIR`` (about 3 min on the 2-core VM).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+GUIDE = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
+
+#: The guide's sizes and what the test runs instead.
+SMALL = {
+    "FRAMES = 1_000_000": "FRAMES = 4_096",
+    "BUDGET = 15": "BUDGET = 3",
+    "budget=20": "budget=4",
+    "--budget 15": "--budget 2",
+}
+
+
+def guide_blocks() -> tuple[str, str, str]:
+    """The env module, the Python blocks after it joined into one script, and the
+    shell command (its line continuations joined)."""
+    text = GUIDE.read_text()
+    python = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    shell = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
+    assert python and python[0].startswith("# reach_env.py\n"), "module block first"
+    assert len(shell) == 1
+    return python[0], "\n".join(python[1:]), shell[0].replace("\\\n", " ").strip()
+
+
+def write_guide(folder: Path, sizes: dict[str, str]) -> tuple[Path, str]:
+    module, script, command = guide_blocks()
+    for old, new in sizes.items():
+        where = "script" if old in script else "command"
+        assert (script if where == "script" else command).count(old) == 1, old
+        script, command = script.replace(old, new), command.replace(old, new)
+    (folder / "reach_env.py").write_text(module)
+    (folder / "guide.py").write_text(script)
+    return folder / "guide.py", command.replace("python ", f"{sys.executable} ", 1)
+
+
+def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, dict]:
+    script, command = write_guide(folder, sizes)
+    out = subprocess.run(
+        [sys.executable, script.name],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=1500,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    cli = subprocess.run(
+        command, shell=True, cwd=folder, capture_output=True, text=True, timeout=600
+    )
+    assert cli.returncode == 0, cli.stderr[-3000:]
+    return out.stdout, json.loads(cli.stdout)
+
+
+def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
+    stdout, summary = run_guide(tmp_path, SMALL)
+    lines = [line for line in stdout.splitlines() if "[torchrl]" not in line]
+    # The size-independent output is the one the guide shows.
+    text = GUIDE.read_text()
+    assert lines[0] in text and lines[0].startswith("['class', 'gymnasium'")
+    frames, _, _ = lines[1].split()
+    assert int(frames) >= 4096
+    assert sum(line.startswith("gain ") for line in lines) == 8
+    assert (tmp_path / "runs/reach/policy.pt").is_file()
+    # The CLI ran GA over the user's env with the user's policy.
+    assert summary["env_id"] == "reach_env:toy/Reach-v0"
+    assert summary["method"] == "ga" and summary["iterations"] == 2
+    assert 0.2 <= summary["best_design"]["gain"] <= 3.0
+    assert (tmp_path / "runs/reach-opt/ga-seed0.json").is_file()
+
+
+if __name__ == "__main__":
+    folder = Path(sys.argv[1])
+    folder.mkdir(parents=True, exist_ok=True)
+    stdout, summary = run_guide(folder, {})
+    print(stdout)
+    print(json.dumps(summary, indent=2))
