@@ -94,6 +94,7 @@ __all__ = [
     "claim_a_factorial",
     "claim_b",
     "claim_c",
+    "contrast_difference",
     "coverage",
     "coverage_summary",
     "factorial_cells",
@@ -2103,6 +2104,40 @@ def stress_cells(
                     )
     cols = ["method", "env", "sigma", "w_lt1", "policy", "row", "n_seeds", "seeds"]
     return pd.DataFrame(out, columns=[*cols, "q_e5_mean", "q_e5_std", "q_e5_se"])
+
+
+def contrast_difference(
+    a: Mapping[str, Any], b: Mapping[str, Any], level: float = 0.95
+) -> dict[str, Any]:
+    """One contrast minus another, seed by seed: whether two effects differ.
+
+    Say, a row pair's effect early in the search minus the same pair's at the end, or
+    one method's effect minus another's. The seeds are those both contrasts hold, and
+    pair as in :func:`row_contrast`.
+
+    Args:
+        a, b: :func:`row_contrast` records (their ``by_seed``).
+        level: The confidence level of the interval.
+
+    Returns:
+        :func:`paired_differences` of ``a`` minus ``b`` over the common seeds, with
+        ``seeds`` and ``by_seed`` as in :func:`row_contrast`.
+
+    Raises:
+        ValueError: When the two share no seed, or on a level outside (0, 1).
+    """
+    common = sorted(set(a["by_seed"]) & set(b["by_seed"]))
+    if not common:
+        raise ValueError(
+            f"the contrasts share no seed ({sorted(a['by_seed'])} and "
+            f"{sorted(b['by_seed'])})"
+        )
+    d = [float(a["by_seed"][s]) - float(b["by_seed"][s]) for s in common]
+    return dict(
+        seeds=common,
+        by_seed=dict(zip(common, d, strict=True)),
+        **paired_differences(d, level=level),
+    )
 
 
 def t_interval(

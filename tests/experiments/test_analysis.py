@@ -580,6 +580,26 @@ def test_paired_differences_and_t_interval_by_hand() -> None:
         analysis.paired_differences(d, level=95)
 
 
+def test_contrast_difference_by_hand() -> None:
+    # Two contrasts' per-seed differences; seed 3 is in one only and is left out.
+    a = {"by_seed": {0: 0.10, 1: 0.04, 2: 0.07, 3: 0.5}}
+    b = {"by_seed": {0: 0.02, 1: 0.05, 2: 0.01}}
+    rec = analysis.contrast_difference(a, b)
+    d = [0.08, -0.01, 0.06]
+    assert rec["seeds"] == [0, 1, 2]
+    assert rec["by_seed"] == pytest.approx(dict(enumerate(d)))
+    assert rec["n"] == 3 and rec["diff"] == pytest.approx(np.mean(d))
+    t = np.mean(d) / (np.std(d, ddof=1) / np.sqrt(3))
+    assert rec["p"] == pytest.approx(2 * stats.t.sf(abs(t), 2))
+    lo, hi = analysis.t_interval(np.mean(d), np.std(d, ddof=1), 3)
+    assert (rec["ci_low"], rec["ci_high"]) == (pytest.approx(lo), pytest.approx(hi))
+    # The same contrast against itself differs by nothing, and has no test.
+    same = analysis.contrast_difference(a, a)
+    assert same["diff"] == 0.0 and math.isnan(same["p"])
+    with pytest.raises(ValueError, match="share no seed"):
+        analysis.contrast_difference(a, {"by_seed": {7: 0.1}})
+
+
 def test_the_strong_factorial_reads_the_strong_cells_only() -> None:
     # The same hand-made cells, renamed to the strong rows, beside training-sigma
     # cells of other values: strong=True reads the former, the default the latter.
