@@ -236,6 +236,28 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- check -----------------------------------------------------------------------
+def _cmd_check(args: argparse.Namespace) -> int:
+    from codesign.envs import CHECKS, ContractError, check_contract
+
+    env_id = resolve_env_id(args.env)
+    skip = list(args.skip or ())
+    failures: dict[str, str] = {}
+    try:
+        check_contract(env_id, skip=skip)
+    except ContractError as exc:
+        failures = exc.failures
+    checks = {
+        name: "skipped" if name in skip else failures.get(name, "ok") for name in CHECKS
+    }
+    print(
+        json.dumps(
+            {"env_id": env_id, "passed": not failures, "checks": checks}, indent=2
+        )
+    )
+    return 1 if failures else 0
+
+
 # -- ship ------------------------------------------------------------------------
 def _cmd_ship(args: argparse.Namespace) -> int:
     from codesign.policy.model_card import ship_policy
@@ -393,6 +415,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue a saved run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_optimize)
+
+    p = sub.add_parser(
+        "check",
+        help="check that an env keeps the contract the trainer and evaluator rely on",
+        description="Run codesign.envs.check_contract on an env and print each "
+        "check's outcome as JSON; the exit status is 1 if any check fails.",
+    )
+    p.add_argument("env", help=_ENV_HELP)
+    p.add_argument(
+        "--skip", nargs="+", metavar="CHECK", help="checks to leave out, by name"
+    )
+    p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser(
         "ship",

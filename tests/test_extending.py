@@ -25,30 +25,34 @@ SMALL = {
 }
 
 
-def guide_blocks() -> tuple[str, str, str]:
+def guide_blocks() -> tuple[str, str, list[str]]:
     """The env module, the Python blocks after it joined into one script, and the
-    shell command (its line continuations joined)."""
+    shell commands (their line continuations joined)."""
     text = GUIDE.read_text()
     python = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     shell = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     assert python and python[0].startswith("# reach_env.py\n"), "module block first"
-    assert len(shell) == 1
-    return python[0], "\n".join(python[1:]), shell[0].replace("\\\n", " ").strip()
+    assert len(shell) == 2, "the check and the optimize commands"
+    commands = [c.replace("\\\n", " ").strip() for c in shell]
+    return python[0], "\n".join(python[1:]), commands
 
 
-def write_guide(folder: Path, sizes: dict[str, str]) -> tuple[Path, str]:
-    module, script, command = guide_blocks()
+def write_guide(folder: Path, sizes: dict[str, str]) -> tuple[Path, list[str]]:
+    module, script, commands = guide_blocks()
     for old, new in sizes.items():
-        where = "script" if old in script else "command"
-        assert (script if where == "script" else command).count(old) == 1, old
-        script, command = script.replace(old, new), command.replace(old, new)
+        texts = [script, *commands]
+        assert sum(t.count(old) for t in texts) == 1, old
+        script, *commands = [t.replace(old, new) for t in texts]
     (folder / "reach_env.py").write_text(module)
     (folder / "guide.py").write_text(script)
-    return folder / "guide.py", command.replace("python ", f"{sys.executable} ", 1)
+    python = [c.replace("python ", f"{sys.executable} ", 1) for c in commands]
+    return folder / "guide.py", python
 
 
-def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, dict]:
-    script, command = write_guide(folder, sizes)
+def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, list[dict]]:
+    """Run the script, then each shell command: the script's stdout and each
+    command's JSON output."""
+    script, commands = write_guide(folder, sizes)
     out = subprocess.run(
         [sys.executable, script.name],
         cwd=folder,
@@ -57,15 +61,23 @@ def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, dict]:
         timeout=1500,
     )
     assert out.returncode == 0, out.stderr[-3000:]
-    cli = subprocess.run(
-        command, shell=True, cwd=folder, capture_output=True, text=True, timeout=600
-    )
-    assert cli.returncode == 0, cli.stderr[-3000:]
-    return out.stdout, json.loads(cli.stdout)
+    reports = []
+    for command in commands:
+        cli = subprocess.run(
+            command,
+            shell=True,
+            cwd=folder,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert cli.returncode == 0, cli.stderr[-3000:]
+        reports.append(json.loads(cli.stdout))
+    return out.stdout, reports
 
 
 def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
-    stdout, summary = run_guide(tmp_path, SMALL)
+    stdout, (check, summary) = run_guide(tmp_path, SMALL)
     lines = [line for line in stdout.splitlines() if "[torchrl]" not in line]
     # The size-independent output is the one the guide shows.
     text = GUIDE.read_text()
@@ -74,7 +86,8 @@ def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
     assert int(frames) >= 4096
     assert sum(line.startswith("gain ") for line in lines) == 8
     assert (tmp_path / "runs/reach/policy.pt").is_file()
-    # The CLI ran GA over the user's env with the user's policy.
+    # The CLI checked the user's env, and ran GA over it with the user's policy.
+    assert check["passed"] and set(check["checks"].values()) == {"ok"}
     assert summary["env_id"] == "reach_env:toy/Reach-v0"
     assert summary["method"] == "ga" and summary["iterations"] == 2
     assert 0.2 <= summary["best_design"]["gain"] <= 3.0
@@ -84,6 +97,7 @@ def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
 if __name__ == "__main__":
     folder = Path(sys.argv[1])
     folder.mkdir(parents=True, exist_ok=True)
-    stdout, summary = run_guide(folder, {})
+    stdout, reports = run_guide(folder, {})
     print(stdout)
-    print(json.dumps(summary, indent=2))
+    for report in reports:
+        print(json.dumps(report, indent=2))

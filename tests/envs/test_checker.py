@@ -141,3 +141,26 @@ def test_bad_ids_and_skips_raise_value_errors() -> None:
         check_contract("checker/Cart-v0", skip=["speed"])
     with pytest.raises(ModuleNotFoundError):
         check_contract("no_such_module_here:checker/Cart-v0")
+
+
+def test_the_check_command_reports_each_check_and_fails_with_status_one(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import json
+
+    from codesign.cli import main
+
+    assert main(["check", "checker/Deaf-v0", "--skip", "gymnasium"]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert report["env_id"] == "checker/Deaf-v0" and report["passed"] is False
+    assert report["checks"]["gymnasium"] == "skipped"
+    assert "the disturbance changes nothing" in report["checks"]["disturbance"]
+    assert [k for k, v in report["checks"].items() if v == "ok"] == [
+        "class",
+        "determinism",
+        "conditioning",
+        "reward",
+        "robustness_off",
+    ]
+    assert main(["check", "checker/Cart-v0"]) == 0
+    assert json.loads(capsys.readouterr().out)["passed"] is True
