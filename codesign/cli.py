@@ -58,8 +58,15 @@ def resolve_env_id(name: str, *, registered: bool = True) -> str:
             return name
     by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
     key = name.split("/")[-1].split("-v")[0].lower()
-    if key in by_short:
+    # Another namespace is another env, even if its name is one of ours.
+    ours = "/" not in name or name.split("/")[0].lower() == "codesign"
+    if key in by_short and ours:
         return by_short[key]
+    if registered and not ours:
+        raise SystemExit(
+            f"no environment is registered as {name!r}; import the module that "
+            f"registers it first, or pass 'module:{name}' to import it"
+        )
     extra = (
         ", or the id of a registered CodesignEnv ('module:my/Env-v0' imports "
         "the module that registers it)"

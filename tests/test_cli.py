@@ -44,6 +44,10 @@ def test_resolve_env_id_takes_a_registered_codesign_env_only() -> None:
     with pytest.raises(SystemExit, match="No module named 'no_such_env_module'"):
         resolve_env_id("no_such_env_module:my/Env-v0")
     # The experiment runner's presets are the paper's envs': there it is refused.
+    # An unregistered id in another namespace is not taken for one of ours.
+    with pytest.raises(SystemExit, match=r"'my/VPush-v0'.*'module:my/VPush-v0'"):
+        resolve_env_id("my/VPush-v0")
+    assert resolve_env_id("codesign/vpush-v0") == "codesign/VPush-v0"
     assert resolve_env_id("codesign/VPush-v0", registered=False) == "codesign/VPush-v0"
     with pytest.raises(SystemExit, match=r"unknown environment 'my_envs:my/Reach-v0'"):
         resolve_env_id("my_envs:my/Reach-v0", registered=False)

@@ -55,6 +55,13 @@ class ContractError(AssertionError):
         super().__init__("\n".join(lines))
 
 
+def _require(condition: object, message: str) -> None:
+    """Raise ``AssertionError(message)`` unless ``condition`` holds (an ``assert``
+    would vanish under ``python -O``, and the check with it)."""
+    if not condition:
+        raise AssertionError(message)
+
+
 def _make(env_id: str, **kwargs: Any) -> gym.Env:
     return gym.make(env_id, disable_env_checker=True, **kwargs)
 
@@ -112,19 +119,30 @@ def check_class(env_id: str) -> None:
     registered time limit and ``Box(-1, 1)`` actions."""
     cls = env_class(env_id)
     missing = [name for name in _CLASS_ATTRIBUTES if not hasattr(cls, name)]
-    assert not missing, f"{cls.__name__} does not set the class attributes {missing}"
+    _require(not missing, f"{cls.__name__} does not set the class attributes {missing}")
     spec = gym.spec(env_id.rpartition(":")[2])
-    assert spec.max_episode_steps is not None, (
+    _require(
+        spec.max_episode_steps is not None,
         "register the env with max_episode_steps=...: the time limit comes from the "
-        "registration, never from inside step"
+        "registration, never from inside step",
     )
     env = _make(env_id)
     try:
-        assert isinstance(env.unwrapped, CodesignEnv)
+        _require(
+            isinstance(env.unwrapped, CodesignEnv),
+            f"gymnasium.make builds a {type(env.unwrapped).__name__}, not a "
+            "CodesignEnv",
+        )
         want = gym.spaces.Box(-1, 1, (cls.action_dim,), np.float32)
-        assert env.action_space == want, f"action space {env.action_space}, not {want}"
+        _require(
+            env.action_space == want, f"action space {env.action_space}, not {want}"
+        )
         layout = cls.observation_layout()
-        assert env.observation_space.shape == (layout["task"].stop,)
+        _require(
+            env.observation_space.shape == (layout["task"].stop,),
+            f"observation space of shape {env.observation_space.shape}, not the "
+            f"layout's ({layout['task'].stop},): state, design and task",
+        )
     finally:
         env.close()
 
@@ -146,7 +164,7 @@ def check_gymnasium(env_id: str) -> None:
         for w in caught
         if "Box" not in str(w.message) or "infinit" not in str(w.message)
     ]
-    assert not unexpected, f"gymnasium's check_env warns: {unexpected}"
+    _require(not unexpected, f"gymnasium's check_env warns: {unexpected}")
 
 
 def check_determinism(env_id: str, steps: int = 200) -> None:
@@ -157,13 +175,15 @@ def check_determinism(env_id: str, steps: int = 200) -> None:
     try:
         ta = _rollout(a, 7, steps)
         where = _first_difference(ta, _rollout(b, 7, steps))
-        assert where is None, (
+        _require(
+            where is None,
             f"two runs from reset(seed=7) with the same actions differ: {where}; draw "
-            "every random number from self.np_random, never from a global generator"
+            "every random number from self.np_random, never from a global generator",
         )
-        assert _first_difference(ta, _rollout(c, 8, steps)) is not None, (
+        _require(
+            _first_difference(ta, _rollout(c, 8, steps)) is not None,
             "reset(seed=7) and reset(seed=8) give the same episode: the seed reaches "
-            "nothing (sample the design, task and disturbances from self.np_random)"
+            "nothing (sample the design, task and disturbances from self.np_random)",
         )
         a.reset(seed=11)
         for _ in range(5):
@@ -171,9 +191,10 @@ def check_determinism(env_id: str, steps: int = 200) -> None:
         clone = pickle.loads(pickle.dumps(a))
         for k, act in enumerate(_actions(a, 0, 30)):
             ra, rb = a.step(act), clone.step(act)
-            assert np.array_equal(ra[0], rb[0]) and ra[1:4] == rb[1:4], (
+            _require(
+                np.array_equal(ra[0], rb[0]) and ra[1:4] == rb[1:4],
                 f"a pickled copy of the env differs from the original {k + 1} steps "
-                "later; make the whole simulation state picklable"
+                "later; make the whole simulation state picklable",
             )
             if ra[2] or ra[3]:
                 break
@@ -195,15 +216,24 @@ def check_conditioning(env_id: str) -> None:
         for task in ts.grid(3):
             design = ds.sample(rng)
             obs, _ = env.reset(seed=1, options={"design": design, "task": task})
-            assert np.array_equal(base.design, design) and base.task == task, (
-                "reset did not use the design and task given in options"
+            _require(
+                np.array_equal(base.design, design) and base.task == task,
+                "reset did not use the design and task given in options",
             )
-            assert np.allclose(obs[layout["design"]], ds.to_unit(design), atol=1e-6)
-            assert np.allclose(obs[layout["task"]], ts.encode(task), atol=1e-6)
+            _require(
+                np.allclose(obs[layout["design"]], ds.to_unit(design), atol=1e-6),
+                "the observation's design part is not the design scaled to [0, 1]",
+            )
+            _require(
+                np.allclose(obs[layout["task"]], ts.encode(task), atol=1e-6),
+                "the observation's task part is not the task's encoding",
+            )
             later = env.step(env.action_space.sample())[0]
-            assert np.array_equal(later[layout["design"]], obs[layout["design"]]) and (
-                np.array_equal(later[layout["task"]], obs[layout["task"]])
-            ), "the design or task part of the observation changed during a step"
+            _require(
+                np.array_equal(later[layout["design"]], obs[layout["design"]])
+                and np.array_equal(later[layout["task"]], obs[layout["task"]]),
+                "the design or task part of the observation changed during a step",
+            )
     finally:
         env.close()
 
@@ -223,17 +253,18 @@ def check_reward(env_id: str, steps: int = 150) -> None:
                 )
                 keys = ("is_success", "robustness", *REWARD_KEYS)
                 missing = [k for k in keys if k not in info]
-                assert not missing, f"info lacks {missing}"
+                _require(not missing, f"info lacks {missing}")
                 q = info["robustness"]
-                assert 0.0 <= q <= 1.0, f"info['robustness'] = {q} is outside [0, 1]"
+                _require(0.0 <= q <= 1.0, f"info['robustness'] = {q} is outside [0, 1]")
                 expected = (
                     base.w_int * info["reward_int"]
                     + base.w_suc * info["reward_suc"]
                     + base.w_rob * info["reward_rob"]
                 )
-                assert np.isclose(float(reward), expected, rtol=1e-12, atol=1e-12), (
+                _require(
+                    np.isclose(float(reward), expected, rtol=1e-12, atol=1e-12),
                     f"reward {reward} is not the weighted sum of its terms ({expected})"
-                    f" at weights {weights}"
+                    f" at weights {weights}",
                 )
                 if terminated or truncated:
                     env.reset()
@@ -250,10 +281,12 @@ def check_robustness_off(env_id: str, steps: int = 150) -> None:
         where = _first_difference(
             _rollout(a, 5, steps), _rollout(b, 5, steps), ("robustness", "reward_rob")
         )
-        assert where is None, f"robustness_off_kwargs {off} change the episode: {where}"
+        _require(
+            where is None, f"robustness_off_kwargs {off} change the episode: {where}"
+        )
         if off:
             q = [i["robustness"] for *_, i in _rollout(b, 6, 50) if i]
-            assert all(x == 0.0 for x in q), "with robustness off, q_rob must read 0"
+            _require(all(x == 0.0 for x in q), "with robustness off, q_rob must read 0")
     finally:
         a.close()
         b.close()
@@ -282,14 +315,17 @@ def check_disturbance(env_id: str, steps: int = 80) -> None:
             a.close()
             b.close()
         if expect_same:
-            assert same, (
+            _require(
+                same,
                 "at disturbance_sigma=0 the episode still depends on the random "
-                "generator after reset; only the disturbance may draw from it"
+                "generator after reset; only the disturbance may draw from it",
             )
         else:
-            assert not same, (
-                f"at the default disturbance_sigma the disturbance changes nothing in "
-                f"{steps} steps; draw it from self.np_random and apply it to the object"
+            _require(
+                not same,
+                f"at the default disturbance_sigma the disturbance changes nothing "
+                f"in {steps} steps; draw it from self.np_random and apply it to the "
+                "object",
             )
 
 

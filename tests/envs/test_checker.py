@@ -164,3 +164,15 @@ def test_the_check_command_reports_each_check_and_fails_with_status_one(
     ]
     assert main(["check", "checker/Cart-v0"]) == 0
     assert json.loads(capsys.readouterr().out)["passed"] is True
+
+
+def test_the_checks_raise_without_assert_statements() -> None:
+    # `python -O` strips assert statements: a check written with them would pass
+    # everything there. The checker raises through a function instead.
+    import ast
+    import inspect
+
+    from codesign.envs import checker
+
+    tree = ast.parse(inspect.getsource(checker))
+    assert not [n.lineno for n in ast.walk(tree) if isinstance(n, ast.Assert)]
