@@ -223,6 +223,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         out_dir=out,
         resume=args.resume,
         progress=not args.quiet,
+        n_workers=args.workers,
     )
     last = result.iterations[-1]
     names = result.problem["design_space"]["parameters"]
@@ -421,6 +422,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default runs/optimize/<Env>)")
     p.add_argument("--resume", action="store_true", help="continue a saved run")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes that share each batch of rollouts (same result for any "
+        "number; default 1)",
+    )
     p.set_defaults(func=_cmd_optimize)
 
     p = sub.add_parser(

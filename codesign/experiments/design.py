@@ -166,6 +166,7 @@ def optimize_design(
     progress: bool = False,
     deterministic: bool = True,
     n_envs: int = 32,
+    n_workers: int = 1,
 ) -> OptimizationResult:
     """Optimise the tool design of an environment with a frozen universal policy.
 
@@ -196,6 +197,11 @@ def optimize_design(
         progress: Draw a progress bar.
         deterministic: Mean policy actions (default) or sampled ones.
         n_envs: Environments the evaluator steps in lockstep.
+        n_workers: Processes that share each batch of rollouts, this one included
+            (:class:`~codesign.policy.PolicyEvaluator`); the result is the same for
+            any number. Worth it where rollouts dominate an iteration (GA's
+            populations, Scoop and Panda UPush); each extra process costs a few
+            seconds to start.
 
     Returns:
         The :class:`~codesign.bo.OptimizationResult` (``result.final_design`` is d*).
@@ -229,6 +235,7 @@ def optimize_design(
         seed=seed,
         deterministic=deterministic,
         n_envs=n_envs,
+        n_workers=n_workers,
         # S_1 = q_suc: skip q_rob (most of a Scoop rollout's cost); same scores.
         robustness=w < 1,
     )

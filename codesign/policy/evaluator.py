@@ -37,8 +37,10 @@ for :meth:`PolicyEvaluator.test_success` and :meth:`PolicyEvaluator.test_results
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any, cast
 
@@ -130,6 +132,11 @@ class PolicyEvaluator:
         robustness: Compute q_rob. ``False`` (only with ``w = 1``, where S_w does not
             read it) passes the env's ``robustness_off_kwargs``: same successes and
             scores, q_rob NaN.
+        n_workers: Processes that share a batch of rollouts, this one included
+            (default 1: none is started). Each further one is spawned at the first
+            batch that needs it, and imports torch and codesign first (about 8 s on
+            a 2-core VM); :meth:`close` stops them. The results are the same for any
+            number (tested).
     """
 
     def __init__(
@@ -145,6 +152,7 @@ class PolicyEvaluator:
         n_envs: int = 32,
         env_kwargs: dict[str, Any] | None = None,
         robustness: bool = True,
+        n_workers: int = 1,
     ) -> None:
         if not isinstance(policy, UniversalPolicy):
             policy = UniversalPolicy.load(policy, env_id=env_id)
@@ -166,6 +174,12 @@ class PolicyEvaluator:
             raise ValueError(f"sigma must be >= 0, got {sigma!r}")
         if n_envs < 1:
             raise ValueError(f"n_envs must be >= 1, got {n_envs}")
+        if (
+            not isinstance(n_workers, int)
+            or isinstance(n_workers, bool)
+            or (n_workers < 1)
+        ):
+            raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
         if not isinstance(robustness, bool):
             raise ValueError(f"robustness must be True or False, got {robustness!r}")
         if not robustness and w != 1:
@@ -184,6 +198,8 @@ class PolicyEvaluator:
         if not robustness:
             self.env_kwargs.update(env_class(self.env_id).robustness_off_kwargs)
         self.n_envs = int(n_envs)
+        self.n_workers = n_workers
+        self._workers: list[_Worker] = []
         self._envs: list[gym.Env] = []
         probe = gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
         policy.check_env(probe)
@@ -253,7 +269,59 @@ class PolicyEvaluator:
         return results
 
     def run(self, jobs: Sequence[tuple[np.ndarray, int | float, int]]) -> list[Rollout]:
-        """Roll out ``(design, task, seed)`` jobs in lockstep batches (not counted)."""
+        """Roll out ``(design, task, seed)`` jobs in lockstep batches (not counted).
+
+        With ``n_workers > 1`` the jobs are split into contiguous chunks, one per
+        process (this one included). A rollout depends on its job only, never on its
+        batch mates, so the results are the same as in one process.
+        """
+        parts = min(self.n_workers, len(jobs))
+        if parts <= 1:
+            return self._run_here(jobs)
+        self._start_workers(parts - 1)
+        size = -(-len(jobs) // parts)
+        chunks = [list(jobs[k : k + size]) for k in range(0, len(jobs), size)]
+        busy = self._workers[: len(chunks) - 1]
+        for worker, chunk in zip(busy, chunks[1:], strict=True):
+            worker.send(chunk)
+        error: BaseException | None = None
+        try:
+            mine = self._run_here(chunks[0])
+        except BaseException as exc:
+            error, mine = exc, []
+        theirs = []
+        for worker in busy:  # every answer is read, so none is left for the next run
+            try:
+                theirs.append(worker.receive())
+            except RuntimeError as exc:
+                error = error or exc
+        if error is not None:
+            raise error
+        return [r for chunk in (mine, *theirs) for r in chunk]
+
+    def _start_workers(self, n: int) -> None:
+        """Start worker processes until there are ``n`` (a spawned process imports
+        torch and codesign first: seconds, once per evaluator)."""
+        if len(self._workers) >= n:
+            return
+        spec = dict(
+            policy=self.policy,
+            env_id=self.env_id,
+            n_rollouts=self.n_rollouts,
+            w=self.w,
+            seed=self.seed,
+            deterministic=self.deterministic,
+            n_envs=self.n_envs,
+            env_kwargs=self.env_kwargs,
+            robustness=self.robustness,
+        )
+        while len(self._workers) < n:
+            self._workers.append(_Worker(spec))
+
+    def _run_here(
+        self, jobs: Sequence[tuple[np.ndarray, int | float, int]]
+    ) -> list[Rollout]:
+        """:meth:`run` in this process."""
         results: list[Rollout | None] = [None] * len(jobs)
         n_slots = min(self.n_envs, len(jobs))
         while len(self._envs) < n_slots:
@@ -313,6 +381,10 @@ class PolicyEvaluator:
         return [r for r in results if r is not None]
 
     def close(self) -> None:
+        """Close the environments and stop the worker processes."""
+        for worker in self._workers:
+            worker.stop()
+        self._workers = []
         for env in self._envs:
             env.close()
         self._envs = []
@@ -344,3 +416,66 @@ class PolicyEvaluator:
             q_rob_se=_se(rob),
             n_rollouts=len(chunk),
         )
+
+
+def _worker_main(conn: Connection, spec: dict[str, Any]) -> None:
+    """A worker of :meth:`PolicyEvaluator.run`: an evaluator of its own that runs the
+    chunks of jobs it is sent, until it is sent ``None``."""
+    import torch
+
+    torch.set_num_threads(1)  # one core a process, as in the runner's workers
+    try:
+        evaluator = PolicyEvaluator(**spec)
+    except BaseException as exc:
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    try:
+        while (jobs := conn.recv()) is not None:
+            try:
+                conn.send(("ok", evaluator._run_here(jobs)))
+            except Exception as exc:
+                conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        evaluator.close()
+
+
+class _Worker:
+    """One spawned worker process of an evaluator and its end of the pipe."""
+
+    def __init__(self, spec: dict[str, Any]) -> None:
+        ctx = mp.get_context("spawn")
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(
+            target=_worker_main, args=(child, spec), daemon=True, name="evaluator"
+        )
+        self.process.start()
+        child.close()
+
+    def send(self, jobs: list[tuple[np.ndarray, int | float, int]]) -> None:
+        try:
+            self.conn.send(jobs)
+        except (BrokenPipeError, OSError):
+            pass  # the worker has ended: receive reports why
+
+    def receive(self) -> list[Rollout]:
+        try:
+            status, payload = self.conn.recv()
+        except EOFError:
+            self.process.join(timeout=5)
+            raise RuntimeError(
+                f"an evaluator worker died (exit code {self.process.exitcode})"
+            ) from None
+        if status != "ok":
+            raise RuntimeError(f"an evaluator worker failed: {payload}")
+        return cast("list[Rollout]", payload)
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(None)
+        except (BrokenPipeError, OSError):
+            pass
+        self.process.join(timeout=10)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join()
+        self.conn.close()

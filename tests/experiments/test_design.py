@@ -72,6 +72,7 @@ def test_ga_and_bo_charge_every_task() -> None:
         ({"beta": -0.1}, "beta"),
         ({"budget": 0}, "budget"),
         ({"policy": "CATCH"}, "trained on"),
+        ({"n_workers": 0}, "n_workers must be an integer >= 1"),
     ],
 )
 def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:
@@ -107,6 +108,8 @@ def test_cli_optimize(tmp_path: Path) -> None:
             "--out",
             str(tmp_path),
             "--quiet",
+            "--workers",
+            "2",
         ],
         capture_output=True,
         text=True,
@@ -118,3 +121,9 @@ def test_cli_optimize(tmp_path: Path) -> None:
     assert set(summary["best_design"]) == {"alpha3"}
     assert summary["iterations"] == 2 and summary["rollouts"] == 4
     assert Path(summary["plot"]).exists()
+    # Two processes shared the rollouts; one process finds the same.
+    here = codesign.optimize_design(
+        "VPush", "mtbo", budget=2, n_rollouts=2, test_rollouts=2, seed=0
+    )
+    assert summary["best_design"]["alpha3"] == here.final_design[0]
+    assert summary["test_success"] == here.iterations[-1].test_success

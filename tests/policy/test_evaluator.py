@@ -98,7 +98,35 @@ def test_stochastic_actions_reproducible_across_batching(
     ]
 
 
+def test_worker_processes_share_a_batch_and_change_no_result(
+    policy: UniversalPolicy,
+) -> None:
+    # Sampled actions: each rollout's generator is rebuilt from its job in the worker.
+    kwargs = dict(n_rollouts=5, w=0.5, seed=3, deterministic=False, n_envs=4)
+    one = PolicyEvaluator(policy, **kwargs)
+    three = PolicyEvaluator(policy, **kwargs, n_workers=3)
+    assert three._workers == []  # started at the first batch, not before
+    a, b = one.evaluate(pairs()), three.evaluate(pairs())
+    assert [(s.score, s.q_suc, s.q_rob, s.score_se) for s in a] == [
+        (s.score, s.q_suc, s.q_rob, s.score_se) for s in b
+    ]
+    assert one.test_results([1.3], n=7) == three.test_results([1.3], n=7)
+    assert (one.rollouts, one.test_rollouts) == (three.rollouts, three.test_rollouts)
+    processes = [w.process for w in three._workers]
+    assert len(processes) == 2 and all(p.is_alive() for p in processes)
+    # A failing batch raises here, and leaves no stale answer in a pipe.
+    bad = [(np.array([99.0]), 0, 1)] * 6
+    with pytest.raises((ValueError, RuntimeError), match="alpha3"):
+        three.run(bad)
+    assert [s.score for s in three.evaluate(pairs())] == [s.score for s in a]
+    three.close()
+    assert not any(p.is_alive() for p in processes) and three._workers == []
+    one.close()
+
+
 def test_bad_arguments(policy: UniversalPolicy) -> None:
+    with pytest.raises(ValueError, match="n_workers must be an integer >= 1"):
+        PolicyEvaluator(policy, n_workers=0)
     with pytest.raises(ValueError, match="w must"):
         PolicyEvaluator(policy, w=1.5)
     with pytest.raises(ValueError, match="n_rollouts"):
