@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 import multiprocessing as mp
+import weakref
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -200,6 +201,8 @@ class PolicyEvaluator:
         self.n_envs = int(n_envs)
         self.n_workers = n_workers
         self._workers: list[_Worker] = []
+        # Stops the workers if the evaluator is collected without close().
+        self._finalizer = weakref.finalize(self, _stop_workers, self._workers)
         self._envs: list[gym.Env] = []
         probe = gym.make(self.env_id, disable_env_checker=True, **self.env_kwargs)
         policy.check_env(probe)
@@ -382,9 +385,7 @@ class PolicyEvaluator:
 
     def close(self) -> None:
         """Close the environments and stop the worker processes."""
-        for worker in self._workers:
-            worker.stop()
-        self._workers = []
+        _stop_workers(self._workers)
         for env in self._envs:
             env.close()
         self._envs = []
@@ -416,6 +417,12 @@ class PolicyEvaluator:
             q_rob_se=_se(rob),
             n_rollouts=len(chunk),
         )
+
+
+def _stop_workers(workers: list[_Worker]) -> None:
+    """Stop and forget every worker in the list (emptied in place)."""
+    while workers:
+        workers.pop().stop()
 
 
 def _worker_main(conn: Connection, spec: dict[str, Any]) -> None:

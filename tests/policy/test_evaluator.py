@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import gc
 import math
 from pathlib import Path
 
@@ -121,6 +122,13 @@ def test_worker_processes_share_a_batch_and_change_no_result(
     assert [s.score for s in three.evaluate(pairs())] == [s.score for s in a]
     three.close()
     assert not any(p.is_alive() for p in processes) and three._workers == []
+    # An evaluator collected without close() stops its workers too.
+    three.run([(np.array([1.0]), 0, 5)] * 3)  # after close(), workers start again
+    processes = [w.process for w in three._workers]
+    assert len(processes) == 2 and all(p.is_alive() for p in processes)
+    del three
+    gc.collect()
+    assert not any(p.is_alive() for p in processes)
     one.close()
 
 
