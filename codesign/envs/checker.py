@@ -76,12 +76,10 @@ def _actions(env: gym.Env, seed: int, steps: int) -> np.ndarray:
     return np.random.default_rng(seed).uniform(-1, 1, shape).astype(np.float32)
 
 
-def _rollout(
-    env: gym.Env, seed: int, steps: int, options: dict[str, Any] | None = None
-) -> Trace:
+def _rollout(env: gym.Env, seed: int, steps: int) -> Trace:
     """Observations, rewards and infos of ``steps`` fixed random actions from a
     seeded reset (the env resets itself, unseeded, when an episode ends)."""
-    obs, _ = env.reset(seed=seed, options=options)
+    obs, _ = env.reset(seed=seed)
     trace: Trace = [(obs.copy(), None, None)]
     for a in _actions(env, 1234, steps):
         obs, reward, terminated, truncated, info = env.step(a)

@@ -176,9 +176,9 @@ class PolicyEvaluator:
         if n_envs < 1:
             raise ValueError(f"n_envs must be >= 1, got {n_envs}")
         if (
-            not isinstance(n_workers, int)
-            or isinstance(n_workers, bool)
-            or (n_workers < 1)
+            isinstance(n_workers, bool)
+            or not isinstance(n_workers, int)
+            or n_workers < 1
         ):
             raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
         if not isinstance(robustness, bool):
@@ -305,8 +305,6 @@ class PolicyEvaluator:
     def _start_workers(self, n: int) -> None:
         """Start worker processes until there are ``n`` (a spawned process imports
         torch and codesign first: seconds, once per evaluator)."""
-        if len(self._workers) >= n:
-            return
         spec = dict(
             policy=self.policy,
             env_id=self.env_id,
