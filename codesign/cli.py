@@ -4,6 +4,7 @@ Subcommands (``codesign <cmd> --help`` for each):
 
 * ``demo``: the scripted controllers on the environments, with rendered frames;
 * ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
+* ``envs``: the registered environments, their design and task spaces and policies;
 * ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair;
 * ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
 * ``ship RUN --name NAME``: copy a trained policy into the package with a model card;
@@ -194,6 +195,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         sigma=args.sigma,
         seed=args.seed,
         deterministic=not args.stochastic,
+        n_workers=args.workers,
     ) as ev:
         score = ev.evaluate([(args.design, task)])[0]
     out = dataclasses.asdict(score)
@@ -241,6 +243,81 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         "plot": str(out / f"{result.method}-seed{result.seed}.png"),
     }
     print(json.dumps(summary, indent=2))
+    return 0
+
+
+# -- envs ------------------------------------------------------------------------
+def _env_entry(env_id: str) -> dict[str, Any]:
+    from gymnasium.envs.registration import registry
+
+    from codesign.envs import env_class
+    from codesign.experiments.design import DEFAULT_SETTINGS, PAPER_SETTINGS
+    from codesign.policy.universal import pretrained_path
+
+    cls = env_class(env_id)
+    card_path = pretrained_path(env_id).with_suffix(".json")
+    policy: dict[str, Any] | None = None
+    if env_id in PAPER_SETTINGS and card_path.is_file():
+        card = json.loads(card_path.read_text())
+        rate = card["random_pair_success"]
+        policy = {
+            "file": str(card_path.with_suffix(".pt")),
+            "frames": card["frames"],
+            "success": rate["rate"],
+            "success_rollouts": rate["n"],
+        }
+    ours = cls.__module__.startswith("codesign.")
+    return {
+        "env_id": env_id,
+        # With the module that defines it, the id imports it in a new process.
+        "full_id": env_id if ours or ":" in env_id else f"{cls.__module__}:{env_id}",
+        "class": f"{cls.__module__}:{cls.__qualname__}",
+        "max_episode_steps": registry[env_id].max_episode_steps,
+        "sigma": cls.default_disturbance_sigma,
+        "design_space": cls.design_space.to_dict(),
+        "task_space": cls.task_space.to_dict(),
+        "policy": policy,
+        "settings": dataclasses.asdict(PAPER_SETTINGS.get(env_id, DEFAULT_SETTINGS)),
+        "paper": env_id in PAPER_SETTINGS,
+    }
+
+
+def _cmd_envs(args: argparse.Namespace) -> int:
+    import importlib
+
+    from codesign.envs import registered_envs
+
+    for module in args.imports or ():
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise SystemExit(f"--import {module}: {exc}") from None
+    entries = [_env_entry(env_id) for env_id in registered_envs()]
+    if args.json:
+        print(json.dumps(entries, indent=2))
+        return 0
+    from codesign.envs import env_class
+
+    for e in entries:
+        cls = env_class(e["env_id"])
+        s = e["settings"]
+        origin = "the paper's" if e["paper"] else "codesign's defaults"
+        p = e["policy"]
+        policy = (
+            f"shipped, {p['frames']:,} frames, success {p['success']:.2f} on "
+            f"{p['success_rollouts']} random pairs"
+            if p
+            else f"none shipped (train one: codesign train {e['full_id']})"
+        )
+        print(f"{e['env_id']}  ({e['class']}, {e['max_episode_steps']} steps)")
+        print(f"  design    {cls.design_space!r}")
+        print(f"  tasks     {cls.task_space!r}")
+        print(f"  σ_ε       {e['sigma']:g} (training and optimisation default)")
+        print(f"  policy    {policy}")
+        print(
+            f"  optimise  {s['n_rollouts']} rollouts a pair, {s['test_rollouts']} "
+            f"test rollouts, {s['iterations']} iterations, w = {s['w']:g} ({origin})"
+        )
     return 0
 
 
@@ -406,7 +483,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--stochastic", action="store_true", help="sample actions")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes that share the rollouts (same result for any number; "
+        "default 1)",
+    )
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser(
+        "envs",
+        help="list the registered environments",
+        description="List every registered CodesignEnv with its design and task "
+        "spaces, episode length, default disturbance, shipped policy and "
+        "optimisation defaults. An env of your own is listed once the module that "
+        "registers it is imported (--import).",
+    )
+    p.add_argument(
+        "--import",
+        dest="imports",
+        nargs="+",
+        metavar="MODULE",
+        help="modules to import first, e.g. the one that registers your env",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_envs)
 
     p = sub.add_parser("optimize", help="optimise a tool design with a frozen policy")
     p.add_argument("env", help=_ENV_HELP)

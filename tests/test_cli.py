@@ -108,6 +108,14 @@ def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
     score = json.loads(ev.stdout[ev.stdout.index("{") :])
     assert score["n_rollouts"] == 3 and 0.0 <= score["score"] <= 1.0
     assert score["env_id"] == "codesign/VPush-v0"
+    # Two processes share the rollouts and give the same score, sampled actions too.
+    args = ("--design", "1.0", "--task", "square", "--n", "6", "--stochastic")
+    one = run("evaluate", str(out / "policy.pt"), *args)
+    two = run("evaluate", str(out / "policy.pt"), *args, "--workers", "2")
+    assert one.returncode == 0 and two.returncode == 0, two.stderr[-2000:]
+    assert json.loads(one.stdout[one.stdout.index("{") :]) == json.loads(
+        two.stdout[two.stdout.index("{") :]
+    )
     bad = run("evaluate", str(out / "policy.pt"), "--design", "9.0", "--task", "0")
     assert bad.returncode == 2 and "alpha3" in bad.stderr
 

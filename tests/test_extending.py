@@ -13,6 +13,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 GUIDE = Path(__file__).resolve().parents[1] / "docs" / "extending.md"
 
@@ -32,7 +33,7 @@ def guide_blocks() -> tuple[str, str, list[str]]:
     python = re.findall(r"```python\n(.*?)```", text, flags=re.S)
     shell = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     assert python and python[0].startswith("# reach_env.py\n"), "module block first"
-    assert len(shell) == 2, "the check and the optimize commands"
+    assert len(shell) == 3, "the check, envs and optimize commands"
     commands = [c.replace("\\\n", " ").strip() for c in shell]
     return python[0], "\n".join(python[1:]), commands
 
@@ -49,9 +50,9 @@ def write_guide(folder: Path, sizes: dict[str, str]) -> tuple[Path, list[str]]:
     return folder / "guide.py", python
 
 
-def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, list[dict]]:
+def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, list[Any]]:
     """Run the script, then each shell command: the script's stdout and each
-    command's JSON output."""
+    command's output (parsed if it is JSON)."""
     script, commands = write_guide(folder, sizes)
     out = subprocess.run(
         [sys.executable, script.name],
@@ -72,12 +73,13 @@ def run_guide(folder: Path, sizes: dict[str, str]) -> tuple[str, list[dict]]:
             timeout=600,
         )
         assert cli.returncode == 0, cli.stderr[-3000:]
-        reports.append(json.loads(cli.stdout))
+        text = cli.stdout
+        reports.append(json.loads(text) if text[:1] in "{[" else text)
     return out.stdout, reports
 
 
 def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
-    stdout, (check, summary) = run_guide(tmp_path, SMALL)
+    stdout, (check, listing, summary) = run_guide(tmp_path, SMALL)
     lines = [line for line in stdout.splitlines() if "[torchrl]" not in line]
     # The size-independent output is the one the guide shows.
     text = GUIDE.read_text()
@@ -88,6 +90,10 @@ def test_the_extending_guide_runs_as_written(tmp_path: Path) -> None:
     assert (tmp_path / "runs/reach/policy.pt").is_file()
     # The CLI checked the user's env, and ran GA over it with the user's policy.
     assert check["passed"] and set(check["checks"].values()) == {"ok"}
+    # The listing shows the user's env as the guide does, after codesign's four.
+    shown = text.split("python -m codesign envs --import reach_env\n```")[1]
+    shown = shown.split("```text\n...\n")[1].split("```")[0]
+    assert listing.endswith(shown) and listing.startswith("codesign/Catch-v0  (")
     assert summary["env_id"] == "reach_env:toy/Reach-v0"
     assert summary["method"] == "ga" and summary["iterations"] == 2
     assert 0.2 <= summary["best_design"]["gain"] <= 3.0
@@ -100,4 +106,4 @@ if __name__ == "__main__":
     stdout, reports = run_guide(folder, {})
     print(stdout)
     for report in reports:
-        print(json.dumps(report, indent=2))
+        print(report if isinstance(report, str) else json.dumps(report, indent=2))

@@ -19,6 +19,7 @@ __all__ = [
     "ContractError",
     "check_contract",
     "env_class",
+    "registered_envs",
     "same_env",
 ]
 
@@ -79,6 +80,36 @@ def env_class(env_id: str) -> type[CodesignEnv]:
             "codesign trains and scores subclasses of codesign.envs.base.CodesignEnv"
         )
     return cast("type[CodesignEnv]", cls)
+
+
+def registered_envs() -> tuple[str, ...]:
+    """The ids of the registered :class:`~codesign.envs.base.CodesignEnv` s, sorted.
+
+    These are codesign's own four and every other whose class is already imported,
+    or registered as a class rather than a ``"module:Class"`` string: finding out
+    what a string names means importing its module, and Gymnasium registers dozens
+    (some of which need simulators not installed). Import the module that registers
+    your env first to have it listed.
+    """
+    import sys
+
+    from gymnasium.envs.registration import load_env_creator, registry
+
+    from codesign.envs.base import CodesignEnv
+
+    found = set(ENV_IDS)
+    for env_id, spec in registry.items():
+        entry: object = spec.entry_point
+        if isinstance(entry, str):
+            if entry.partition(":")[0] not in sys.modules:
+                continue
+            try:
+                entry = load_env_creator(entry)
+            except (AttributeError, ImportError, ValueError):
+                continue
+        if isinstance(entry, type) and issubclass(entry, CodesignEnv):
+            found.add(env_id)
+    return tuple(sorted(found))
 
 
 # After env_class: the checker imports it (and no simulator).

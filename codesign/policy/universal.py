@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from codesign.envs import same_env
+from codesign.envs import ENV_IDS, same_env
 from codesign.policy.checkpoint import CheckpointError, load_checkpoint
 from codesign.policy.config import PPOConfig
 from codesign.policy.networks import GaussianHead
@@ -86,6 +86,12 @@ class UniversalPolicy:
             FileNotFoundError: if no policy is shipped for that env (train one with
                 ``codesign train``).
         """
+        if not any(same_env(env_id, ours) for ours in ENV_IDS):
+            raise FileNotFoundError(
+                f"no shipped policy for {env_id!r}: codesign ships policies for its "
+                f"own envs only ({', '.join(ENV_IDS)}); train one with "
+                f"`codesign train {env_id}` and pass it as policy=..."
+            )
         path = pretrained_path(env_id)
         if not path.is_file():
             raise FileNotFoundError(

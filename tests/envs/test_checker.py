@@ -166,6 +166,41 @@ def test_the_check_command_reports_each_check_and_fails_with_status_one(
     assert json.loads(capsys.readouterr().out)["passed"] is True
 
 
+def test_registered_envs_and_the_envs_command_list_an_env_of_ours(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    import json
+
+    from codesign.cli import main
+    from codesign.envs import ENV_IDS, registered_envs
+
+    if "checker/Lazy-v0" not in gym.registry:
+        # A string entry point into a module not imported: listing it would mean
+        # importing the module, so it is left out.
+        gym.register("checker/Lazy-v0", entry_point="no_such_module_here:Cart")
+    ids = registered_envs()
+    assert set(ENV_IDS) <= set(ids) and "checker/Cart-v0" in ids
+    assert "checker/NotCodesign-v0" not in ids and "checker/Lazy-v0" not in ids
+    assert "CartPole-v1" not in ids and list(ids) == sorted(ids)
+
+    assert main(["envs", "--json"]) == 0
+    entries = {e["env_id"]: e for e in json.loads(capsys.readouterr().out)}
+    cart = entries["checker/Cart-v0"]
+    assert cart["class"].endswith(":Cart") and cart["max_episode_steps"] == 40
+    assert cart["design_space"]["parameters"][0]["name"] == "gain"
+    assert cart["policy"] is None and cart["paper"] is False
+    assert cart["settings"]["n_rollouts"] == 15 and cart["sigma"] == 0.3
+    vpush = entries["codesign/VPush-v0"]
+    assert vpush["paper"] is True and vpush["policy"]["success_rollouts"] == 500
+
+    assert main(["envs"]) == 0
+    text = capsys.readouterr().out
+    assert "checker/Cart-v0  (" in text and "DesignSpace(gain∈[0.5, 2] N)" in text
+    assert "none shipped (train one: codesign train test_checker:checker" in text
+    with pytest.raises(SystemExit, match="--import no_such_module_here"):
+        main(["envs", "--import", "no_such_module_here"])
+
+
 def test_the_checks_raise_without_assert_statements() -> None:
     # `python -O` strips assert statements: a check written with them would pass
     # everything there. The checker raises through a function instead.

@@ -53,3 +53,10 @@ def test_missing_shipped_policy_says_what_to_do(
     monkeypatch.setattr(universal, "pretrained_path", lambda env_id: tmp_path / "no.pt")
     with pytest.raises(FileNotFoundError, match="codesign train codesign/VPush-v0"):
         UniversalPolicy.pretrained("codesign/VPush-v0")
+
+
+def test_an_env_of_another_namespace_gets_no_shipped_policy() -> None:
+    # pretrained_path maps by the short name only: my/VPush-v0 is not our VPush.
+    with pytest.raises(FileNotFoundError, match=r"'my/VPush-v0'.*own envs only"):
+        UniversalPolicy.pretrained("my/VPush-v0")
+    assert UniversalPolicy.pretrained("codesign.envs:codesign/VPush-v0").env_id
