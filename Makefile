@@ -28,8 +28,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadfile --no-loadscope-reorder
 
 lint: $(STAMP)
-	$(BIN)/ruff check codesign tests benchmarks
-	$(BIN)/ruff format --check codesign tests benchmarks
+	$(BIN)/ruff check codesign tests benchmarks scripts
+	$(BIN)/ruff format --check codesign tests benchmarks scripts
 	$(BIN)/mypy codesign
 
 bench: $(STAMP)

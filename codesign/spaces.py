@@ -75,6 +75,7 @@ class Parameter:
             )
 
     def bounds_text(self) -> str:
+        """``"[low, high] unit"``, as the space's repr and error messages print it."""
         unit = f" {self.unit}" if self.unit else ""
         return f"[{_fmt(self.low)}, {_fmt(self.high)}]{unit}"
 
@@ -96,6 +97,7 @@ class Constraint:
     description: str = ""
 
     def margin(self, design: np.ndarray) -> float:
+        """``fn(design)`` as a float: negative means the design is invalid."""
         return float(self.fn(design))
 
 
@@ -132,10 +134,12 @@ class DesignSpace:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Parameter names, in vector order."""
         return tuple(p.name for p in self.parameters)
 
     @property
     def units(self) -> tuple[str, ...]:
+        """Parameter units, in vector order (``""`` for none)."""
         return tuple(p.unit for p in self.parameters)
 
     @property
@@ -349,6 +353,7 @@ class TaskSpace:
     # -- description -------------------------------------------------------------
     @property
     def is_finite(self) -> bool:
+        """Whether H is a finite set of named tasks (not an interval)."""
         return self._names is not None
 
     @property
@@ -382,6 +387,8 @@ class TaskSpace:
         return hash(repr(self.to_dict()))
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``{"kind": "finite", "names": ...}`` or the interval's
+        name, bounds and unit."""
         if self._names is not None:
             return {"kind": "finite", "names": list(self._names)}
         return {

@@ -1,10 +1,11 @@
-"""Process-wide settings made by ``import codesign``."""
+"""Process-wide settings made by ``import codesign``, and the API reference page."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 
 def _policy_after_import(env: dict[str, str]) -> str:
@@ -23,3 +24,16 @@ def test_import_makes_idle_openmp_threads_sleep_unless_told_otherwise() -> None:
     env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
     assert _policy_after_import(env) == "PASSIVE"
     assert _policy_after_import({**env, "OMP_WAIT_POLICY": "ACTIVE"}) == "ACTIVE"
+
+
+def test_the_api_reference_is_current() -> None:
+    # docs/api.md is generated from the public names and their docstrings; a change
+    # to either without regenerating it fails here.
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, str(root / "scripts" / "api_reference.py"), "--check"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, out.stderr[-2000:]

@@ -110,6 +110,7 @@ class BOConfig:
             check_int(name, getattr(self, name), 1)
 
     def resolved_n_init(self, dim: int) -> int:
+        """Initial (Sobol) designs: ``n_init``, or ``max(3, 2 * dim)``."""
         return self.n_init if self.n_init is not None else max(3, 2 * dim)
 
 

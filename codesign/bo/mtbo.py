@@ -161,6 +161,8 @@ class MTBOConfig:
             )
 
     def resolved_n_init(self, problem: DesignProblem) -> int:
+        """Initial designs: ``n_init``, or one a task (at least 2) for a finite H
+        and 3 for an interval."""
         if self.n_init is not None:
             return self.n_init
         return max(2, problem.task_space.n_tasks) if problem.task_space.is_finite else 3

@@ -48,6 +48,7 @@ logger = logging.getLogger(__name__)
 #: Called after every iteration with the new record and the result so far.
 Callback = Callable[[IterationRecord, OptimizationResult], None]
 
+#: The optimisers :func:`optimize` runs, by name: each one's config class and loop.
 METHODS: dict[str, tuple[type, Callable[..., None]]] = {
     "mtbo": (MTBOConfig, run_mtbo),
     "bo": (BOConfig, run_bo),

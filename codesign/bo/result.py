@@ -84,10 +84,12 @@ class IterationRecord:
     info: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (numpy values as plain lists and floats)."""
         return _plain(asdict(self))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> IterationRecord:
+        """The record :meth:`to_dict` wrote."""
         return cls(**data)
 
     def comparable(self) -> dict[str, Any]:
@@ -125,6 +127,7 @@ class OptimizationResult:
     # -- views -------------------------------------------------------------------
     @property
     def finished(self) -> bool:
+        """Whether the budget's iterations have all run."""
         return len(self.iterations) >= self.budget
 
     @property
@@ -134,10 +137,13 @@ class OptimizationResult:
 
     @property
     def best_values(self) -> np.ndarray:
+        """The method's own estimate of ρ_β(d_i*) at each iteration (see
+        :attr:`IterationRecord.best_value`)."""
         return np.array([r.best_value for r in self.iterations], dtype=np.float64)
 
     @property
     def test_successes(self) -> np.ndarray:
+        """The test success of d_i* at each iteration."""
         return np.array([r.test_success for r in self.iterations], dtype=np.float64)
 
     @property
@@ -170,6 +176,7 @@ class OptimizationResult:
 
     # -- persistence -------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready, with the format version :meth:`from_dict` checks."""
         return {
             "format_version": FORMAT_VERSION,
             "method": self.method,
@@ -184,6 +191,7 @@ class OptimizationResult:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> OptimizationResult:
+        """The result :meth:`to_dict` wrote (``ValueError`` for another format)."""
         version = data.get("format_version")
         if version != FORMAT_VERSION:
             raise ValueError(

@@ -31,6 +31,7 @@ _REGISTRY: tuple[tuple[str, str, int], ...] = (
     ("codesign/PandaUPush-v0", "codesign.envs.panda_upush:PandaUPush", 300),
 )
 
+#: The ids of codesign's own environments, the paper's four.
 ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _, _ in _REGISTRY)
 
 for _env_id, _entry_point, _max_steps in _REGISTRY:
@@ -83,7 +84,7 @@ def env_class(env_id: str) -> type[CodesignEnv]:
 
 
 def registered_envs() -> tuple[str, ...]:
-    """The ids of the registered :class:`~codesign.envs.base.CodesignEnv` s, sorted.
+    """The ids of the registered CodesignEnv subclasses, sorted.
 
     These are codesign's own four and every other whose class is already imported,
     or registered as a class rather than a ``"module:Class"`` string: finding out

@@ -73,9 +73,13 @@ class ScriptedController(Protocol):
     returns an action in ``[-1, 1]``; ``reset`` is called after every ``env.reset``.
     """
 
-    def reset(self, env: CodesignEnv) -> None: ...
+    def reset(self, env: CodesignEnv) -> None:
+        """Start a new episode of ``env`` (called after every ``env.reset``)."""
+        ...
 
-    def act(self, env: CodesignEnv) -> np.ndarray: ...
+    def act(self, env: CodesignEnv) -> np.ndarray:
+        """The action for ``env``'s current state, in ``[-1, 1]``."""
+        ...
 
 
 class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):

@@ -135,18 +135,26 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-FIRST_LAST_K = 5  # iterations behind Q_s5 and Q_e5 (the paper's "first/last five")
-N_ROLL_TOLERANCE = 0.05  # absolute tolerance of N_roll: ±1 of 25 test rollouts is 0.04
+#: Iterations behind Q_s5 and Q_e5 (the paper's "first/last five").
+FIRST_LAST_K = 5
+#: Absolute tolerance of N_roll: ±1 of 25 test rollouts is 0.04.
+N_ROLL_TOLERANCE = 0.05
+#: Resamples of the bootstrap confidence intervals over seeds.
 BOOTSTRAP_RESAMPLES = 10_000
+#: Level of the bootstrap confidence intervals.
 BOOTSTRAP_LEVEL = 0.95
+#: Seed of the bootstrap's resampling (``numpy.random.default_rng``).
 BOOTSTRAP_SEED = 0
-STD_DDOF = 1  # sample standard deviation over seeds
+#: numpy's ``ddof`` of the standard deviations over seeds: 1, the sample std.
+STD_DDOF = 1
 #: Mann–Whitney's permutation test enumerates every split of the pooled values while
 #: there are at most this many (10 + 10 seeds: 184,756); beyond, it draws
 #: :data:`PERMUTATION_RESAMPLES` random splits from ``default_rng(PERMUTATION_SEED)``
 #: (13 + 13 seeds would be 10.4M splits: exact enumeration ran out of 24 GiB).
 EXACT_PERMUTATION_MAX = 200_000
+#: Random splits of the permutation test beyond :data:`EXACT_PERMUTATION_MAX`.
 PERMUTATION_RESAMPLES = 100_000
+#: Seed of the permutation test's random splits.
 PERMUTATION_SEED = 0
 _SEED_RE = re.compile(r"^seed(\d+)$")
 _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")

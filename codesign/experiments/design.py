@@ -64,6 +64,7 @@ class PaperSettings:
     w: float
 
 
+#: The paper's settings of each of its envs (:class:`PaperSettings`), by env id.
 PAPER_SETTINGS: dict[str, PaperSettings] = {
     "codesign/Catch-v0": PaperSettings(15, 25, 50, 0.5),
     "codesign/VPush-v0": PaperSettings(15, 25, 50, 0.5),

@@ -27,7 +27,7 @@ __all__ = [
     "env_short",
 ]
 
-# The four environments in the paper's column order (Catch, VPush, UPush, Scoop).
+#: The four environments in the paper's column order (Catch, VPush, UPush, Scoop).
 PAPER_ENV_IDS: tuple[str, ...] = (
     "codesign/Catch-v0",
     "codesign/VPush-v0",
@@ -44,8 +44,9 @@ def env_short(env_id: str) -> str:
     return env_id.split("/")[-1].split("-v")[0]
 
 
+#: :data:`PAPER_ENV_IDS` as the results tree's folder names.
 PAPER_ENVS: tuple[str, ...] = tuple(env_short(e) for e in PAPER_ENV_IDS)
-# The paper's column headings ("UPush" for the Panda environment).
+#: The paper's column headings ("UPush" for the Panda environment).
 ENV_LABELS: dict[str, str] = {
     "Catch": "Catch",
     "VPush": "VPush",
@@ -71,6 +72,7 @@ class PaperVariant:
     label: str
 
 
+#: Fig. 5's four policy variants {w_rob > 0, = 0} x {σ_ε > 0, = 0}.
 PAPER_VARIANTS: tuple[PaperVariant, ...] = (
     PaperVariant("rob1-pert1", True, True, "w_rob > 0, σ_ε > 0"),
     PaperVariant("rob0-pert1", False, True, "w_rob = 0, σ_ε > 0"),
@@ -78,7 +80,7 @@ PAPER_VARIANTS: tuple[PaperVariant, ...] = (
     PaperVariant("rob0-pert0", False, False, "w_rob = 0, σ_ε = 0"),
 )
 
-# σ_ε of training (Fig. 5 caption: {0.5, 0.5, 1.8, 0.1}); the envs' defaults.
+#: σ_ε of training (Fig. 5 caption: {0.5, 0.5, 1.8, 0.1}); the envs' defaults.
 PAPER_TRAIN_SIGMA: dict[str, float] = {
     "Catch": 0.5,
     "VPush": 0.5,
@@ -112,6 +114,7 @@ class PaperRow:
         return "rob1-pert1" if self.w_lt1 else "rob0-pert1"
 
 
+#: The seven method rows of Table I, in the paper's order.
 PAPER_ROWS: tuple[PaperRow, ...] = (
     PaperRow("mtbo_wlt1_b0", "mtbo", True, 0.0, "MTBO, w < 1, β = 0"),
     PaperRow("mtbo_wlt1_b1", "mtbo", True, 1.0, "MTBO, w < 1, β = 1"),
@@ -138,7 +141,7 @@ def _row(*cells: tuple[float, float, float, float]) -> dict[str, PaperCell]:
     }
 
 
-# Table I of the paper (SPEC §7), per row and env: (Q_s5 mean, std, Q_e5 mean, std).
+#: Table I of the paper (SPEC §7), per row and env: (Q_s5 mean, std, Q_e5 mean, std).
 PAPER_TABLE1: dict[str, dict[str, PaperCell]] = {
     "mtbo_wlt1_b0": _row(
         (0.79, 0.16, 0.89, 0.09),
@@ -187,7 +190,7 @@ PAPER_TABLE1: dict[str, dict[str, PaperCell]] = {
 #: Seeds behind each of the paper's Table I cells (the mean ± std it prints).
 PAPER_SEEDS = 5
 
-# N̄_roll of the paper, one per method ("the minimum average number of control policy
-# rollouts to achieve convergence"); the paper does not define it further and the
-# reference never computed it (reference-notes §11).
+#: N̄_roll of the paper, one per method ("the minimum average number of control policy
+#: rollouts to achieve convergence"); the paper does not define it further and the
+#: reference never computed it (reference-notes §11).
 PAPER_N_ROLL: dict[str, int] = {"mtbo": 650, "bo": 690, "ga": 1140}

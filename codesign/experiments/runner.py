@@ -150,25 +150,32 @@ class ExperimentReport:
 
     @property
     def ran(self) -> list[str]:
+        """The keys of the units that ran."""
         return self._keys("ran")
 
     @property
     def skipped(self) -> list[str]:
+        """The keys of the units skipped (already complete)."""
         return self._keys("skipped")
 
     @property
     def failed(self) -> list[str]:
+        """The keys of the units that failed."""
         return self._keys("failed")
 
     @property
     def blocked(self) -> list[str]:
+        """The keys of the units not run because a dependency failed."""
         return self._keys("blocked")
 
     @property
     def ok(self) -> bool:
+        """Whether no unit failed or was blocked by a failed dependency."""
         return not (self.failed or self.blocked)
 
     def summary(self) -> str:
+        """The units ran, skipped, failed and blocked, and the wall time, then a
+        line for each failed unit with its error."""
         text = (
             f"{self.kind} ({self.preset}): {len(self.ran)} ran, {len(self.skipped)} "
             f"skipped, {len(self.failed)} failed, {len(self.blocked)} blocked in "
@@ -180,6 +187,7 @@ class ExperimentReport:
         return text
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the counts, each unit's status and time, and the errors."""
         return {
             "kind": self.kind,
             "preset": self.preset,

@@ -195,6 +195,7 @@ class TrainUnit(Unit):
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         return train_key(self.env_id, self.variant, self.seed)
 
     @property
@@ -322,6 +323,7 @@ class SweepUnit(Unit):
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         env = short_name(self.env_id)
         return f"fig6/{env}/{self.variant}/seed{self.seed}/sigma{self.sigma:.2f}"
 
@@ -330,6 +332,7 @@ class SweepUnit(Unit):
         return (self.train_key,)
 
     def path(self, root: Path) -> Path:
+        """The unit's result file under the results tree ``root``."""
         return Path(root) / f"{self.key}.json"
 
     def describe(self) -> dict[str, Any]:
@@ -458,14 +461,17 @@ class DesignUnit(Unit):
 
     @property
     def method(self) -> str:
+        """The row's optimiser: ``"mtbo"``, ``"bo"`` or ``"ga"``."""
         return DESIGN_ROWS[self.row].method
 
     @property
     def beta(self) -> float:
+        """The row's design-score weight β."""
         return DESIGN_ROWS[self.row].beta
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         return f"table1/{short_name(self.env_id)}/{self.row}/seed{self.seed}"
 
     @property
@@ -473,6 +479,7 @@ class DesignUnit(Unit):
         return (self.train_key,)
 
     def paths(self, root: Path) -> dict[str, Path]:
+        """The unit's files under the results tree ``root``, by role."""
         base = Path(root) / self.key
         partial = base.with_name(base.name + ".partial")
         return {
@@ -620,6 +627,7 @@ class RetestUnit(Unit):
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         return f"retest/{short_name(self.env_id)}/{self.row}/seed{self.seed}"
 
     @property
@@ -627,6 +635,7 @@ class RetestUnit(Unit):
         return (self.design_key,)
 
     def path(self, root: Path) -> Path:
+        """The unit's result file under the results tree ``root``."""
         return Path(root) / f"{self.key}.json"
 
     def result_path(self, root: Path) -> Path:
@@ -808,6 +817,7 @@ class StressUnit(RetestUnit):
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         env = short_name(self.env_id)
         return f"stress/{env}/{self.row}/seed{self.seed}/sigma{self.sigma:.2f}"
 
@@ -1070,6 +1080,7 @@ class LandscapeUnit(Unit):
 
     @property
     def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
         env = short_name(self.env_id)
         cell = self.variant
         if self.sigma is not None:
@@ -1085,6 +1096,7 @@ class LandscapeUnit(Unit):
         return (self.train_key,)
 
     def path(self, root: Path) -> Path:
+        """The unit's result file under the results tree ``root``."""
         return Path(root) / f"{self.key}.json"
 
     def describe(self) -> dict[str, Any]:

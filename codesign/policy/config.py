@@ -209,12 +209,14 @@ class PPOConfig:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready (what a checkpoint and a run folder store)."""
         d = dataclasses.asdict(self)
         d["hidden_sizes"] = list(self.hidden_sizes)
         return d
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> PPOConfig:
+        """The config :meth:`to_dict` wrote (``ValueError`` for an unknown field)."""
         known = {f.name for f in fields(cls)}
         unknown = set(d) - known
         if unknown:
