@@ -84,6 +84,7 @@ if TYPE_CHECKING:
         table1_markdown,
     )
     from codesign.experiments.paper import PAPER_N_ROLL, PAPER_TABLE1
+    from codesign.experiments.plots import plot_optimization
     from codesign.experiments.runner import (
         ExperimentError,
         ExperimentPlan,
@@ -177,6 +178,7 @@ _LAZY: dict[str, str] = {
     "plot_fig7": "codesign.experiments.figures",
     "plot_landscape": "codesign.experiments.figures",
     "plot_landscape_cross": "codesign.experiments.figures",
+    "plot_optimization": "codesign.experiments.plots",
     "plot_stress": "codesign.experiments.figures",
     "plot_table1": "codesign.experiments.figures",
     "run_experiment": "codesign.experiments.runner",
@@ -271,6 +273,7 @@ __all__ = [
     "plot_fig7",
     "plot_landscape",
     "plot_landscape_cross",
+    "plot_optimization",
     "plot_stress",
     "plot_table1",
     "run_experiment",

@@ -1,17 +1,18 @@
-"""Figures of design-optimisation runs (matplotlib, headless)."""
+"""Figures of design-optimisation runs (matplotlib, headless).
+
+The figures are bare ``Figure`` objects, never pyplot's: drawing one switches no
+backend, so a notebook's inline backend stays as it is, and leaves no figure open.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from codesign.bo import OptimizationResult
+from codesign.experiments.figures import _save, _subplots
 
 __all__ = ["plot_optimization"]
 
@@ -28,7 +29,9 @@ def plot_optimization(
     """
     runs = [results] if isinstance(results, OptimizationResult) else list(results)
     labels = list(labels) if labels is not None else [r.method for r in runs]
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), sharex=True)
+    fig, grid = _subplots(1, 2, (9, 3.4))
+    axes = grid[0]
+    axes[1].sharex(axes[0])
     for res, label in zip(runs, labels, strict=True):
         x = res.rollouts_total
         axes[0].plot(x, res.best_values, marker=".", label=label)
@@ -41,12 +44,21 @@ def plot_optimization(
         ax.set_xlabel("rollouts charged")
         ax.grid(alpha=0.3)
     axes[1].legend(loc="lower right", fontsize=8)
-    final = runs[0].final_design if runs[0].iterations else np.array([])
-    fig.suptitle(f"{env}: d* = {np.array2string(final, precision=3)}", fontsize=9)
+    fig.suptitle(f"{env}: d* = {_design_text(runs[0])}", fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    fig.savefig(path.with_suffix(".pdf"))
-    plt.close(fig)
-    return path
+    return _save(fig, path)
+
+
+def _design_text(result: OptimizationResult) -> str:
+    """d* with the design space's names and units where the result records them:
+    ``"alpha3 1.57 rad"``; a bare vector otherwise."""
+    if not result.iterations:
+        return "(no iteration yet)"
+    final = result.final_design
+    params = result.problem.get("design_space", {}).get("parameters", [])
+    if len(params) != len(final):
+        return np.array2string(final, precision=3)
+    return ", ".join(
+        f"{p['name']} {v:.3g}{' ' + p['unit'] if p.get('unit') else ''}"
+        for p, v in zip(params, final, strict=True)
+    )

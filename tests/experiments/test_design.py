@@ -44,6 +44,7 @@ def test_optimize_design_runs_saves_and_resumes(tmp_path: Path) -> None:
     saved = OptimizationResult.load(tmp_path / "mtbo-seed1.json")
     assert saved.comparable() == a.comparable()
     assert (tmp_path / "mtbo-seed1.png").stat().st_size > 1000
+    assert (tmp_path / "mtbo-seed1.pdf").is_file()
     b = codesign.optimize_design(
         "VPush", "mtbo", budget=5, seed=1, out_dir=tmp_path, resume=True, **SMALL
     )
@@ -127,3 +128,25 @@ def test_cli_optimize(tmp_path: Path) -> None:
     )
     assert summary["best_design"]["alpha3"] == here.final_design[0]
     assert summary["test_success"] == here.iterations[-1].test_success
+
+
+def test_plotting_a_run_leaves_the_matplotlib_backend_alone(tmp_path: Path) -> None:
+    # A notebook's inline backend must survive optimize_design(out_dir=...): the
+    # plot is a bare Figure. In a fresh process, so no other test's import counts.
+    code = f"""
+import matplotlib
+matplotlib.use("pdf")
+import matplotlib.pyplot as plt
+from codesign.bo import OptimizationResult
+from codesign.experiments import plot_optimization
+res = OptimizationResult.load({str(tmp_path / "run.json")!r})
+out = plot_optimization([res, res], {str(tmp_path / "p.png")!r}, labels=["a", "b"])
+print(matplotlib.get_backend(), out.stat().st_size > 1000, plt.get_fignums())
+"""
+    res = codesign.optimize_design("VPush", "mtbo", budget=2, seed=0, **SMALL)
+    res.save(tmp_path / "run.json")
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split()[-3:] == ["pdf", "True", "[]"]
