@@ -201,7 +201,10 @@ def train(
     prev_threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
     try:
-        return _train(config, out, ckpt_path, log_path, saved, progress)
+        # The training seeds torch's global generator from config.seed; the caller's
+        # generator state is restored afterwards, as the thread count is.
+        with torch.random.fork_rng(devices=[]):
+            return _train(config, out, ckpt_path, log_path, saved, progress)
     finally:
         torch.set_num_threads(prev_threads)
 

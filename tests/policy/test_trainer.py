@@ -127,7 +127,11 @@ def test_smoke_training_outputs(smoke_run: Path, smoke_config) -> None:  # type:
 
 
 def test_same_seed_same_result(smoke_run: Path, tmp_path: Path, smoke_config) -> None:  # type: ignore[no-untyped-def]
+    torch.manual_seed(123)
+    before = torch.get_rng_state()
     train(smoke_config(), tmp_path / "b", progress=False)
+    # The caller's generator is left as it was (the training seeds its own).
+    assert torch.equal(torch.get_rng_state(), before)
     pa, pb = _params(smoke_run / "policy.pt"), _params(tmp_path / "b" / "policy.pt")
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
     assert _returns(smoke_run) == _returns(tmp_path / "b")
