@@ -5,7 +5,8 @@ Subcommands (``codesign <cmd> --help`` for each):
 * ``demo``: the scripted controllers on the environments, with rendered frames;
 * ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
 * ``envs``: the registered environments, their design and task spaces and policies;
-* ``evaluate CHECKPOINT --design ... --task ...``: score a design-task pair;
+* ``evaluate CHECKPOINT --design ... [--task ...]``: score a design on a task, or on
+  every task;
 * ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
 * ``ship RUN --name NAME``: copy a trained policy into the package with a model card;
 * ``experiment fig5|fig6|table1|fig7|retest|factorial|stress``: run (or resume) the
@@ -173,6 +174,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 # -- evaluate --------------------------------------------------------------------
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from codesign.envs import env_class
     from codesign.policy import PolicyEvaluator, UniversalPolicy
 
     source = Path(args.checkpoint)
@@ -180,14 +182,20 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         policy = UniversalPolicy.load(source)
     else:
         policy = UniversalPolicy.pretrained(resolve_env_id(args.checkpoint))
-    task: Any = args.task
-    try:
-        task = int(task)
-    except ValueError:
+    task_space = env_class(policy.env_id).task_space
+    tasks: list[Any]
+    if args.task is None:
+        tasks = list(task_space.grid(args.task_points))
+    else:
+        task: Any = args.task
         try:
-            task = float(task)
+            task = int(task)
         except ValueError:
-            pass  # a task name
+            try:
+                task = float(task)
+            except ValueError:
+                pass  # a task name
+        tasks = [task]
     with PolicyEvaluator(
         policy,
         n_rollouts=args.n,
@@ -197,10 +205,33 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         deterministic=not args.stochastic,
         n_workers=args.workers,
     ) as ev:
-        score = ev.evaluate([(args.design, task)])[0]
-    out = dataclasses.asdict(score)
-    out["design"] = [float(x) for x in score.design]
-    out["env_id"] = policy.env_id
+        scores = ev.evaluate([(args.design, h) for h in tasks])
+    rows = []
+    for score in scores:
+        row = dataclasses.asdict(score)
+        row["design"] = [float(x) for x in score.design]
+        if task_space.is_finite:
+            row["task_name"] = task_space.names[int(score.task)]
+        row["env_id"] = policy.env_id
+        rows.append(row)
+    if args.task is not None:
+        print(json.dumps(rows[0], indent=2))
+        return 0
+    values = [r["score"] for r in rows]
+    out = {
+        "env_id": policy.env_id,
+        "design": rows[0]["design"],
+        "w": args.w,
+        # The empirical ρ_β at β = 1 and β = 0: the mean and the worst over tasks.
+        "mean_score": float(sum(values) / len(values)),
+        "worst_score": float(min(values)),
+        "worst_task": rows[values.index(min(values))].get(
+            "task_name", rows[values.index(min(values))]["task"]
+        ),
+        "tasks": [
+            {k: v for k, v in r.items() if k not in ("design", "env_id")} for r in rows
+        ],
+    }
     print(json.dumps(out, indent=2))
     return 0
 
@@ -475,7 +506,17 @@ def build_parser() -> argparse.ArgumentParser:
         required=True,
         help="design values in the design space's order and units",
     )
-    p.add_argument("--task", required=True, help="task name, index or value")
+    p.add_argument(
+        "--task",
+        help="task name, index or value (default: every task of a finite H, or "
+        "--task-points values across an interval, with their mean and worst score)",
+    )
+    p.add_argument(
+        "--task-points",
+        type=int,
+        default=11,
+        help="task values across an interval H when --task is not given (default 11)",
+    )
     p.add_argument("--n", type=int, default=50, help="rollouts (default 50)")
     p.add_argument("--w", type=float, default=1.0, help="weight of success in S_w")
     p.add_argument(

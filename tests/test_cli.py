@@ -116,6 +116,19 @@ def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
     assert json.loads(one.stdout[one.stdout.index("{") :]) == json.loads(
         two.stdout[two.stdout.index("{") :]
     )
+    # Without --task: every task of H, with the mean and the worst over them.
+    every = run(
+        "evaluate", str(out / "policy.pt"), "--design", "1.0", "--n", "3", "--w", "0.5"
+    )
+    assert every.returncode == 0, every.stderr[-2000:]
+    summary = json.loads(every.stdout[every.stdout.index("{") :])
+    tasks = summary["tasks"]
+    assert [t["task_name"] for t in tasks] == ["circle", "square"]
+    assert tasks[1]["score"] == score["score"]  # the same rollouts as --task square
+    assert summary["mean_score"] == (tasks[0]["score"] + tasks[1]["score"]) / 2
+    worst = min(tasks, key=lambda t: t["score"])
+    assert summary["worst_score"] == worst["score"]
+    assert summary["worst_task"] == worst["task_name"]
     bad = run("evaluate", str(out / "policy.pt"), "--design", "9.0", "--task", "0")
     assert bad.returncode == 2 and "alpha3" in bad.stderr
 
