@@ -180,6 +180,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     source = Path(args.checkpoint)
     if source.exists():
         policy = UniversalPolicy.load(source)
+    elif source.suffix in (".pt", ".pth"):
+        raise SystemExit(f"no checkpoint file {str(source)!r}")
     else:
         policy = UniversalPolicy.pretrained(resolve_env_id(args.checkpoint))
     task_space = env_class(policy.env_id).task_space

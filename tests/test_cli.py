@@ -155,3 +155,10 @@ def test_demo_writes_frames(tmp_path: Path) -> None:
     assert set(entry["success_rate"]) == {"circle", "square"}
     assert Path(entry["gif"]).stat().st_size > 1000
     assert Path(entry["filmstrip"]).stat().st_size > 1000
+
+
+def test_evaluate_names_a_missing_checkpoint_or_policy(tmp_path: Path) -> None:
+    res = run("evaluate", str(tmp_path / "policy.pt"), "--design", "1.0")
+    assert res.returncode != 0 and "no checkpoint file" in res.stderr
+    res = run("evaluate", "my/VPush-v0", "--design", "1.0")
+    assert res.returncode != 0 and "no environment is registered" in res.stderr
