@@ -90,15 +90,15 @@ class UniversalPolicy:
             raise FileNotFoundError(
                 f"no shipped policy for {env_id!r}: codesign ships policies for its "
                 f"own envs only ({', '.join(ENV_IDS)}); train one with "
-                f"`codesign train {env_id}` and pass its policy.pt (policy=... in Python, "
-                "--policy to `codesign optimize`)"
+                f"`codesign train {env_id}` and pass its policy.pt (policy=... in "
+                "Python, --policy to `codesign optimize`)"
             )
         path = pretrained_path(env_id)
         if not path.is_file():
             raise FileNotFoundError(
                 f"no shipped policy for {env_id!r} (looked for {path}); train one with "
-                f"`codesign train {env_id}` and pass its policy.pt (policy=... in Python, "
-                "--policy to `codesign optimize`)"
+                f"`codesign train {env_id}` and pass its policy.pt (policy=... in "
+                "Python, --policy to `codesign optimize`)"
             )
         return cls.load(path, env_id=env_id)
 
