@@ -5,6 +5,7 @@ Subcommands (``codesign <cmd> --help`` for each):
 * ``demo``: the scripted controllers on the environments, with rendered frames;
 * ``train ENV``: train a universal PPO policy (options generated from ``PPOConfig``);
 * ``envs``: the registered environments, their design and task spaces and policies;
+* ``record CHECKPOINT --design ... --task ...``: one rollout rendered as a GIF;
 * ``evaluate CHECKPOINT --design ... [--task ...]``: score a design on a task, or on
   every task;
 * ``optimize ENV --method mtbo|bo|ga``: optimise a tool design (progress bar, plot);
@@ -173,31 +174,39 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 
 # -- evaluate --------------------------------------------------------------------
+def _load_policy(checkpoint: str) -> Any:
+    """A checkpoint file, or an env name for its shipped policy."""
+    from codesign.policy import UniversalPolicy
+
+    source = Path(checkpoint)
+    if source.exists():
+        return UniversalPolicy.load(source)
+    if source.suffix in (".pt", ".pth"):
+        raise SystemExit(f"no checkpoint file {str(source)!r}")
+    return UniversalPolicy.pretrained(resolve_env_id(checkpoint))
+
+
+def _parse_task(text: str) -> Any:
+    """A task index, value or name, as typed."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
 def _cmd_evaluate(args: argparse.Namespace) -> int:
     from codesign.envs import env_class
-    from codesign.policy import PolicyEvaluator, UniversalPolicy
+    from codesign.policy import PolicyEvaluator
 
-    source = Path(args.checkpoint)
-    if source.exists():
-        policy = UniversalPolicy.load(source)
-    elif source.suffix in (".pt", ".pth"):
-        raise SystemExit(f"no checkpoint file {str(source)!r}")
-    else:
-        policy = UniversalPolicy.pretrained(resolve_env_id(args.checkpoint))
+    policy = _load_policy(args.checkpoint)
     task_space = env_class(policy.env_id).task_space
     tasks: list[Any]
     if args.task is None:
         tasks = list(task_space.grid(args.task_points))
     else:
-        task: Any = args.task
-        try:
-            task = int(task)
-        except ValueError:
-            try:
-                task = float(task)
-            except ValueError:
-                pass  # a task name
-        tasks = [task]
+        tasks = [_parse_task(args.task)]
     with PolicyEvaluator(
         policy,
         n_rollouts=args.n,
@@ -235,6 +244,39 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         ],
     }
     print(json.dumps(out, indent=2))
+    return 0
+
+
+# -- record ----------------------------------------------------------------------
+def _cmd_record(args: argparse.Namespace) -> int:
+    from codesign.policy import PolicyEvaluator
+
+    policy = _load_policy(args.checkpoint)
+    with PolicyEvaluator(
+        policy,
+        n_rollouts=max(1, args.rollout + 1),
+        sigma=args.sigma,
+        seed=args.seed,
+        deterministic=not args.stochastic,
+    ) as ev:
+        task = _parse_task(args.task)
+        rec = ev.record(args.design, task, rollout=args.rollout, every=args.every)
+        names = ev.design_space.names
+        label = ev.task_space.label(rec.task)
+        sigma = ev.sigma
+    out = Path(args.out or f"out/record/{policy.env_id.split('/')[-1]}")
+    files = rec.save(out)
+    summary = {
+        "env_id": policy.env_id,
+        "design": dict(zip(names, (float(x) for x in rec.design), strict=True)),
+        "task": label,
+        "sigma": sigma,
+        "rollout": args.rollout,
+        **dataclasses.asdict(rec.rollout),
+        "frames": len(rec.frames),
+        **files,
+    }
+    print(json.dumps(summary, indent=2))
     return 0
 
 
@@ -534,6 +576,37 @@ def build_parser() -> argparse.ArgumentParser:
         "default 1)",
     )
     p.set_defaults(func=_cmd_evaluate)
+
+    p = sub.add_parser(
+        "record",
+        help="render one rollout of a design-task pair as a GIF and a filmstrip",
+        description="Roll out a policy on one design-task pair and write the frames "
+        "as an animated GIF and a filmstrip PNG. It is rollout --rollout of those "
+        "`codesign evaluate` scores with the same --seed and --sigma (same initial "
+        "state, disturbances and actions).",
+    )
+    p.add_argument(
+        "checkpoint", help="a checkpoint file, or an env name for its shipped policy"
+    )
+    p.add_argument(
+        "--design",
+        type=float,
+        nargs="+",
+        required=True,
+        help="design values in the design space's order and units",
+    )
+    p.add_argument("--task", required=True, help="task name, index or value")
+    p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
+    p.add_argument(
+        "--sigma", type=float, default=None, help="disturbance σ_ε (default: the env's)"
+    )
+    p.add_argument("--seed", type=int, default=0, help="the evaluator's seed")
+    p.add_argument("--stochastic", action="store_true", help="sample actions")
+    p.add_argument("--every", type=int, default=2, help="keep every N-th frame")
+    p.add_argument(
+        "--out", help="the GIF's path (default out/record/<Env>.gif; PNG beside it)"
+    )
+    p.set_defaults(func=_cmd_record)
 
     p = sub.add_parser(
         "envs",

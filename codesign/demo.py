@@ -16,10 +16,10 @@ from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
-from PIL import Image
 
 from codesign.envs import ENV_IDS, env_class
 from codesign.envs.base import CodesignEnv
+from codesign.envs.rendering import save_animation
 
 __all__ = ["run_demo", "scripted_success_rate"]
 
@@ -76,17 +76,6 @@ def _record(env_id: str, seed: int, every: int = 4) -> list[np.ndarray]:
     return frames
 
 
-def _save_frames(frames: list[np.ndarray], out: Path, stem: str) -> dict[str, str]:
-    images = [Image.fromarray(f) for f in frames]
-    gif = out / f"{stem}.gif"
-    images[0].save(gif, save_all=True, append_images=images[1:], duration=60, loop=0)
-    picks = np.linspace(0, len(images) - 1, min(6, len(images))).round().astype(int)
-    strip = np.concatenate([frames[i] for i in picks], axis=1)
-    png = out / f"{stem}.png"
-    Image.fromarray(strip).save(png)
-    return {"gif": str(gif), "filmstrip": str(png)}
-
-
 def run_demo(
     out_dir: Path,
     *,
@@ -124,7 +113,7 @@ def run_demo(
                 ),
             }
         stem = env_id.split("/")[-1]
-        files = _save_frames(_record(env_id, seed), out_dir, stem)
+        files = save_animation(_record(env_id, seed), out_dir / stem)
         summary[env_id] = {"success_rate": rates, "episodes": episodes, **files}
         log.info("%s: %s", env_id, rates)
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))

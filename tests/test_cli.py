@@ -162,3 +162,16 @@ def test_evaluate_names_a_missing_checkpoint_or_policy(tmp_path: Path) -> None:
     assert res.returncode != 0 and "no checkpoint file" in res.stderr
     res = run("evaluate", "my/VPush-v0", "--design", "1.0")
     assert res.returncode != 0 and "no environment is registered" in res.stderr
+
+
+def test_record_renders_the_rollout_evaluate_scores(tmp_path: Path) -> None:
+    args = ("VPush", "--design", "1.2", "--task", "square")
+    res = run("record", *args, "--out", str(tmp_path / "v"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    rec = json.loads(res.stdout[res.stdout.index("{") :])
+    assert rec["design"] == {"alpha3": 1.2} and rec["task"] == "square"
+    assert Path(rec["gif"]).stat().st_size > 1000 and Path(rec["filmstrip"]).is_file()
+    ev = run("evaluate", *args, "--n", "1")
+    score = json.loads(ev.stdout[ev.stdout.index("{") :])
+    assert score["q_suc"] == float(rec["success"])
+    assert score["q_rob"] == rec["robustness"]

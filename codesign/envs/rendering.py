@@ -8,11 +8,12 @@ the design plots and the top-down views of the 3-D environments all draw through
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
 
-__all__ = ["COLORS", "Canvas"]
+__all__ = ["COLORS", "Canvas", "save_animation"]
 
 Color = tuple[int, int, int]
 
@@ -100,3 +101,29 @@ class Canvas:
     def to_array(self) -> np.ndarray:
         """``H x W x 3`` uint8 array."""
         return np.asarray(self.image, dtype=np.uint8).copy()
+
+
+def save_animation(
+    frames: Sequence[np.ndarray], path: str | Path, *, frame_ms: int = 60
+) -> dict[str, str]:
+    """Write ``frames`` (``H x W x 3`` uint8) as an animated GIF at ``path`` (``.gif``
+    added unless it ends so), and a filmstrip of six of them, evenly spaced, as a PNG
+    beside it.
+
+    Returns:
+        The two files, as ``{"gif": ..., "filmstrip": ...}``.
+    """
+    if not frames:
+        raise ValueError("save_animation needs at least one frame")
+    gif = Path(path)
+    if gif.suffix.lower() != ".gif":
+        gif = gif.with_name(gif.name + ".gif")
+    gif.parent.mkdir(parents=True, exist_ok=True)
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    images[0].save(
+        gif, save_all=True, append_images=images[1:], duration=frame_ms, loop=0
+    )
+    picks = np.linspace(0, len(images) - 1, min(6, len(images))).round().astype(int)
+    png = gif.with_suffix(".png")
+    Image.fromarray(np.concatenate([frames[i] for i in picks], axis=1)).save(png)
+    return {"gif": str(gif), "filmstrip": str(png)}

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from codesign.policy.checkpoint import CheckpointError, load_checkpoint
 from codesign.policy.config import PPOConfig, preset
-from codesign.policy.evaluator import PairScore, PolicyEvaluator
+from codesign.policy.evaluator import PairScore, PolicyEvaluator, Recording, Rollout
 from codesign.policy.trainer import TrainResult, train
 from codesign.policy.universal import UniversalPolicy
 
@@ -20,6 +20,8 @@ __all__ = [
     "PPOConfig",
     "PairScore",
     "PolicyEvaluator",
+    "Recording",
+    "Rollout",
     "TrainResult",
     "UniversalPolicy",
     "load_checkpoint",

@@ -54,7 +54,7 @@ from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
 
-__all__ = ["PairScore", "PolicyEvaluator", "Rollout"]
+__all__ = ["PairScore", "PolicyEvaluator", "Recording", "Rollout"]
 
 EVAL_STREAM = 0
 TEST_STREAM = 1
@@ -103,6 +103,34 @@ class PairScore:
     q_rob: float
     q_rob_se: float
     n_rollouts: int
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One rollout with its rendered frames (:meth:`PolicyEvaluator.record`).
+
+    Attributes:
+        rollout: The rollout, equal to the one :meth:`PolicyEvaluator.evaluate`
+            scores for the same pair and index.
+        frames: ``H x W x 3`` uint8 images: the reset state, then every ``every``-th
+            step and the last one.
+        design: The design (physical units).
+        task: The canonical task (index or value).
+        env_id: The environment.
+    """
+
+    rollout: Rollout
+    frames: list[np.ndarray]
+    design: np.ndarray
+    task: int | float
+    env_id: str
+
+    def save(self, path: str | Path, *, frame_ms: int = 60) -> dict[str, str]:
+        """Write the frames as a GIF at ``path`` and a filmstrip PNG beside it
+        (:func:`~codesign.envs.rendering.save_animation`); returns the two paths."""
+        from codesign.envs.rendering import save_animation
+
+        return save_animation(self.frames, path, frame_ms=frame_ms)
 
 
 def _se(x: np.ndarray) -> float:
@@ -271,6 +299,71 @@ class PolicyEvaluator:
         self.test_rollouts += len(jobs)
         return results
 
+    def record(
+        self, design: DesignLike, task: TaskLike, *, rollout: int = 0, every: int = 2
+    ) -> Recording:
+        """Roll out a pair once more, rendering it: rollout ``rollout`` of the ones
+        :meth:`evaluate` scores for ``(design, task)`` (same seed, disturbances and
+        actions), for a look at what a score means. Not counted in
+        :attr:`rollouts`.
+
+        Args:
+            design: The design (physical units).
+            task: The task (name, index or value).
+            rollout: Which of the pair's rollouts, ``0 <= rollout < n_rollouts``
+                (any index >= 0 is allowed: the seeds go on).
+            every: Keep every ``every``-th frame (and the first and last).
+
+        Raises:
+            ValueError: a design or task outside the env's spaces, or a negative
+                ``rollout`` or ``every`` below 1.
+        """
+        if isinstance(rollout, bool) or not isinstance(rollout, int) or rollout < 0:
+            raise ValueError(f"rollout must be an integer >= 0, got {rollout!r}")
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise ValueError(f"every must be an integer >= 1, got {every!r}")
+        d = self.design_space.validate(design)
+        h = self.task_space.validate(task)
+        seed = self._seed(EVAL_STREAM, h, rollout)
+        env = gym.make(
+            self.env_id,
+            disable_env_checker=True,
+            render_mode="rgb_array",
+            **self.env_kwargs,
+        )
+        try:
+            obs, _ = env.reset(seed=seed, options={"design": d, "task": h})
+            rng = None if self.deterministic else _action_rng(seed)
+            frames = [np.asarray(env.render())]
+            ret = rob_sum = 0.0
+            steps = engaged = 0
+            while True:
+                noise = None
+                if rng is not None:
+                    noise = rng.standard_normal(self.policy.action_dim)[None]
+                action = self.policy.act(obs[None], noise=noise)[0]
+                obs, r, term, trunc, info = env.step(action)
+                ret += float(r)
+                steps += 1
+                if info["robustness"] > 0.0:
+                    rob_sum += info["robustness"]
+                    engaged += 1
+                done = term or trunc
+                if done or steps % every == 0:
+                    frames.append(np.asarray(env.render()))
+                if done:
+                    break
+        finally:
+            env.close()
+        rob = rob_sum / engaged if engaged else 0.0
+        result = Rollout(
+            success=bool(info["is_success"]),
+            robustness=rob if self.robustness else math.nan,
+            ret=ret,
+            length=steps,
+        )
+        return Recording(result, frames, d.copy(), h, self.env_id)
+
     def run(self, jobs: Sequence[tuple[np.ndarray, int | float, int]]) -> list[Rollout]:
         """Roll out ``(design, task, seed)`` jobs in lockstep batches (not counted).
 
@@ -345,7 +438,7 @@ class PolicyEvaluator:
                 seed=s, options={"design": d, "task": h}
             )
             if not self.deterministic:
-                rngs[slot] = np.random.default_rng(np.random.SeedSequence([s, 1]))
+                rngs[slot] = _action_rng(s)
             slot_job[slot] = next_job
             acc[slot] = 0.0
             next_job += 1
@@ -415,6 +508,11 @@ class PolicyEvaluator:
             q_rob_se=_se(rob),
             n_rollouts=len(chunk),
         )
+
+
+def _action_rng(seed: int) -> np.random.Generator:
+    """The generator of a rollout's sampled actions (``deterministic=False``)."""
+    return np.random.default_rng(np.random.SeedSequence([seed, 1]))
 
 
 def _stop_workers(workers: list[_Worker]) -> None:

@@ -152,3 +152,47 @@ def test_bad_arguments(policy: UniversalPolicy) -> None:
         ev.evaluate([])
     assert ev.rollouts == 0
     ev.close()
+
+
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_a_recorded_rollout_is_the_one_evaluate_scores(
+    deterministic: bool, tmp_path: Path
+) -> None:
+    # The shipped policy (it succeeds and engages, so every field is exercised).
+    ev = PolicyEvaluator(
+        UniversalPolicy.pretrained(ENV),
+        n_rollouts=3,
+        w=0.5,
+        deterministic=deterministic,
+    )
+    rec = ev.record([1.2], "square", rollout=2, every=3)
+    job = (np.array([1.2]), 1, ev._seed(0, 1, 2))  # evaluate's stream, rollout 2
+    assert rec.rollout == ev.run([job])[0]
+    assert rec.task == 1 and rec.env_id == ENV and ev.rollouts == 0
+    # The pair's score is the mean over the rollouts record() reproduces one by one.
+    rollouts = [ev.record([1.2], 1, rollout=j).rollout for j in range(3)]
+    score = ev.evaluate([([1.2], 1)])[0]
+    assert score.q_suc == np.mean([r.success for r in rollouts])
+    assert score.q_rob == pytest.approx(np.mean([r.robustness for r in rollouts]))
+    n = rec.rollout.length
+    assert len(rec.frames) == 1 + n // 3 + (n % 3 != 0)
+    assert rec.frames[0].shape == (480, 480, 3) and rec.frames[0].dtype == np.uint8
+    files = rec.save(tmp_path / "d1.2")  # the suffix is added, not replaced
+    assert files["gif"] == str(tmp_path / "d1.2.gif")
+    from PIL import Image
+
+    with Image.open(files["gif"]) as gif:
+        assert gif.n_frames >= 2
+    with Image.open(files["filmstrip"]) as strip:
+        assert strip.size == (6 * 480, 480)
+    from codesign.envs.rendering import save_animation
+
+    with pytest.raises(ValueError, match="at least one frame"):
+        save_animation([], tmp_path / "none")
+    with pytest.raises(ValueError, match="rollout must be an integer >= 0"):
+        ev.record([1.2], 1, rollout=-1)
+    with pytest.raises(ValueError, match="every must be an integer >= 1"):
+        ev.record([1.2], 1, every=0)
+    with pytest.raises(ValueError, match="alpha3"):
+        ev.record([9.0], 1)
+    ev.close()
