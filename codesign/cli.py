@@ -507,6 +507,28 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_pair_options(p: argparse.ArgumentParser) -> None:
+    """The policy, the design and the rollouts' settings, as ``evaluate`` and
+    ``record`` take them."""
+    p.add_argument(
+        "checkpoint", help="a checkpoint file, or an env name for its shipped policy"
+    )
+    p.add_argument(
+        "--design",
+        type=float,
+        nargs="+",
+        required=True,
+        help="design values in the design space's order and units",
+    )
+    p.add_argument(
+        "--sigma", type=float, default=None, help="disturbance σ_ε (default: the env's)"
+    )
+    p.add_argument(
+        "--seed", type=int, default=0, help="the evaluator's seed (default 0)"
+    )
+    p.add_argument("--stochastic", action="store_true", help="sample actions")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="codesign",
@@ -540,16 +562,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_train)
 
     p = sub.add_parser("evaluate", help="score a design-task pair with a policy")
-    p.add_argument(
-        "checkpoint", help="a checkpoint file, or an env name for its shipped policy"
-    )
-    p.add_argument(
-        "--design",
-        type=float,
-        nargs="+",
-        required=True,
-        help="design values in the design space's order and units",
-    )
+    _add_pair_options(p)
     p.add_argument(
         "--task",
         help="task name, index or value (default: every task of a finite H, or "
@@ -563,11 +576,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--n", type=int, default=50, help="rollouts (default 50)")
     p.add_argument("--w", type=float, default=1.0, help="weight of success in S_w")
-    p.add_argument(
-        "--sigma", type=float, default=None, help="disturbance σ_ε (default: the env's)"
-    )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--stochastic", action="store_true", help="sample actions")
     p.add_argument(
         "--workers",
         type=int,
@@ -585,23 +593,9 @@ def build_parser() -> argparse.ArgumentParser:
         "`codesign evaluate` scores with the same --seed and --sigma (same initial "
         "state, disturbances and actions).",
     )
-    p.add_argument(
-        "checkpoint", help="a checkpoint file, or an env name for its shipped policy"
-    )
-    p.add_argument(
-        "--design",
-        type=float,
-        nargs="+",
-        required=True,
-        help="design values in the design space's order and units",
-    )
+    _add_pair_options(p)
     p.add_argument("--task", required=True, help="task name, index or value")
     p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
-    p.add_argument(
-        "--sigma", type=float, default=None, help="disturbance σ_ε (default: the env's)"
-    )
-    p.add_argument("--seed", type=int, default=0, help="the evaluator's seed")
-    p.add_argument("--stochastic", action="store_true", help="sample actions")
     p.add_argument("--every", type=int, default=2, help="keep every N-th frame")
     p.add_argument(
         "--out", help="the GIF's path (default out/record/<Env>.gif; PNG beside it)"
