@@ -8,6 +8,7 @@ import json
 import os
 import platform
 import subprocess
+import sys
 import tempfile
 from collections.abc import Callable, Sequence
 from importlib import metadata
@@ -20,6 +21,7 @@ __all__ = [
     "atomic_write_json",
     "git_revision",
     "package_versions",
+    "platform_info",
 ]
 
 #: The packages whose versions are recorded with every result and checkpoint.
@@ -47,6 +49,37 @@ def package_versions(packages: Sequence[str] = STACK) -> dict[str, str]:
             out[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             out[name] = "missing"
+    return out
+
+
+@functools.cache
+def platform_info() -> dict[str, Any]:
+    """The machine a result was computed on: OS, CPU model, core count, and torch's
+    CPU kernels (its SIMD level and BLAS) if torch is loaded.
+
+    Results are bit-identical from run to run on one machine, but floating-point
+    kernels differ between CPUs, so another machine can move an optimiser's
+    trajectory in its later digits (docs/reproduction.md); this says which it was.
+    """
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    out: dict[str, Any] = {
+        "system": platform.system(),
+        "machine": platform.machine(),
+        "cpu": cpu,
+        "cpu_count": os.cpu_count(),
+    }
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        out["torch_cpu_capability"] = torch.backends.cpu.get_cpu_capability()
+        out["torch_blas"] = "mkl" if torch.backends.mkl.is_available() else "other"
     return out
 
 

@@ -32,7 +32,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from codesign._io import atomic_write_json, git_revision, package_versions
+from codesign._io import (
+    atomic_write_json,
+    git_revision,
+    package_versions,
+    platform_info,
+)
 from codesign.experiments.config import (
     DESIGN_ROWS,
     LANDSCAPE_MAX_DESIGNS,
@@ -162,6 +167,7 @@ class Unit(ABC):
             "unit": self.describe(),
             "complete": complete,
             "versions": _versions(),
+            "platform": platform_info(),
             "git": git_revision(),
             **extra,
         }
@@ -388,6 +394,7 @@ class SweepUnit(Unit):
             "success_rate": sum(successes) / len(successes),
             "robustness": robustness,
             "versions": _versions(),
+            "platform": platform_info(),
             "git": git_revision(),
             "wall_time_s": round(time.perf_counter() - t0, 3),
         }

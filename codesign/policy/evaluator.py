@@ -32,6 +32,8 @@ does this for ``w = 1``.
 Every rollout is counted: :attr:`PolicyEvaluator.rollouts` for ``evaluate`` (the
 currency in which optimisers are compared) and :attr:`PolicyEvaluator.test_rollouts`
 for :meth:`PolicyEvaluator.test_success` and :meth:`PolicyEvaluator.test_results`.
+:meth:`PolicyEvaluator.record` (not counted) renders one of ``evaluate``'s rollouts
+again, frame by frame, to watch what a score means.
 """
 
 from __future__ import annotations

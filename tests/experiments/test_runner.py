@@ -165,8 +165,9 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
         assert unit["unit"]["ppo"]["w_rob"] == (0.0 if "rob0" in variant else None)
         sigma = unit["unit"]["ppo"]["disturbance_sigma"]
         assert sigma == (0.0 if "pert0" in variant else None)
-        assert {"versions", "git", "wall_time_s"} <= set(unit)
+        assert {"versions", "platform", "git", "wall_time_s"} <= set(unit)
         assert unit["versions"]["torch"].startswith("2.")
+        assert unit["platform"]["cpu_count"] >= 1 and unit["platform"]["torch_blas"]
         for s in ("0.00", "0.50"):
             point = json.loads(
                 (root / f"fig6/VPush/{variant}/seed0/sigma{s}.json").read_text()
@@ -175,7 +176,7 @@ def test_each_kind_runs_from_the_cli_and_writes_the_schema(tree: dict) -> None:
             assert len(point["successes"]) == 3 and len(point["robustness"]) == 3
             assert point["success_rate"] == sum(point["successes"]) / 3
             assert point["unit"]["policy"] == f"fig5/VPush/{variant}/seed0/policy.pt"
-            assert {"versions", "git"} <= set(point)
+            assert {"versions", "platform", "git"} <= set(point)
     for row in ROWS:
         base = root / "table1/VPush" / row
         result = OptimizationResult.load(base / "seed0.json")
