@@ -259,8 +259,13 @@ def _cmd_record(args: argparse.Namespace) -> int:
         seed=args.seed,
         deterministic=not args.stochastic,
     ) as ev:
-        task = _parse_task(args.task)
-        rec = ev.record(args.design, task, rollout=args.rollout, every=args.every)
+        if args.test is not None:
+            rec = ev.record_test(
+                args.design, args.test, n=args.test_rollouts, every=args.every
+            )
+        else:
+            task = _parse_task(args.task)
+            rec = ev.record(args.design, task, rollout=args.rollout, every=args.every)
         names = ev.design_space.names
         label = ev.task_space.label(rec.task)
         sigma = ev.sigma
@@ -271,7 +276,11 @@ def _cmd_record(args: argparse.Namespace) -> int:
         "design": dict(zip(names, (float(x) for x in rec.design), strict=True)),
         "task": label,
         "sigma": sigma,
-        "rollout": args.rollout,
+        **(
+            {"test": args.test, "test_rollouts": args.test_rollouts}
+            if args.test is not None
+            else {"rollout": args.rollout}
+        ),
         **dataclasses.asdict(rec.rollout),
         "frames": len(rec.frames),
         **files,
@@ -317,6 +326,12 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         "result": str(out / f"{result.method}-seed{result.seed}.json"),
         "plot": str(out / f"{result.method}-seed{result.seed}.png"),
     }
+    if args.record:
+        from codesign.experiments.design import record_final_design
+
+        summary["recorded"] = record_final_design(
+            result, out / f"{result.method}-seed{result.seed}", policy=args.policy
+        )
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -591,11 +606,25 @@ def build_parser() -> argparse.ArgumentParser:
         description="Roll out a policy on one design-task pair and write the frames "
         "as an animated GIF and a filmstrip PNG. It is rollout --rollout of those "
         "`codesign evaluate` scores with the same --seed and --sigma (same initial "
-        "state, disturbances and actions).",
+        "state, disturbances and actions), or with --test J the J-th of the "
+        "design's test rollouts (those behind an optimiser's test success).",
     )
     _add_pair_options(p)
-    p.add_argument("--task", required=True, help="task name, index or value")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--task", help="task name, index or value")
+    which.add_argument(
+        "--test",
+        type=int,
+        metavar="J",
+        help="instead of --task: test rollout J of the design (its task follows)",
+    )
     p.add_argument("--rollout", type=int, default=0, help="which rollout (default 0)")
+    p.add_argument(
+        "--test-rollouts",
+        type=int,
+        default=25,
+        help="the number of test rollouts J is one of (default 25)",
+    )
     p.add_argument("--every", type=int, default=2, help="keep every N-th frame")
     p.add_argument(
         "--out", help="the GIF's path (default out/record/<Env>.gif; PNG beside it)"
@@ -640,6 +669,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=1,
         help="processes that share each batch of rollouts (same result for any "
         "number; default 1)",
+    )
+    p.add_argument(
+        "--record",
+        action="store_true",
+        help="render d*'s first successful and first failed test rollout as GIFs "
+        "and filmstrips beside the result",
     )
     p.set_defaults(func=_cmd_optimize)
 

@@ -175,3 +175,20 @@ def test_record_renders_the_rollout_evaluate_scores(tmp_path: Path) -> None:
     score = json.loads(ev.stdout[ev.stdout.index("{") :])
     assert score["q_suc"] == float(rec["success"])
     assert score["q_rob"] == rec["robustness"]
+
+
+def test_record_renders_a_test_rollout(tmp_path: Path) -> None:
+    args = ("VPush", "--design", "1.2", "--test", "3", "--test-rollouts", "4")
+    res = run("record", *args, "--every", "40", "--out", str(tmp_path / "t"))
+    assert res.returncode == 0, res.stderr[-2000:]
+    rec = json.loads(res.stdout[res.stdout.index("{") :])
+    # Test rollout 3 of 4 on VPush's two tasks is the second square one.
+    assert rec["task"] == "square" and rec["test"] == 3 and "rollout" not in rec
+    from codesign.policy import PolicyEvaluator, UniversalPolicy
+
+    with PolicyEvaluator(UniversalPolicy.pretrained("codesign/VPush-v0")) as ev:
+        assert ev.test_results([1.2], 4)[3].success == rec["success"]
+    both = run("record", *args, "--task", "square")
+    assert both.returncode == 2 and "not allowed with argument" in both.stderr
+    neither = run("record", "VPush", "--design", "1.2")
+    assert neither.returncode == 2 and "--task --test" in neither.stderr

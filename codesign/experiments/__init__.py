@@ -70,6 +70,7 @@ if TYPE_CHECKING:
         PaperSettings,
         PolicyDesignProblem,
         optimize_design,
+        record_final_design,
     )
     from codesign.experiments.figures import (
         draw_design,
@@ -179,6 +180,7 @@ _LAZY: dict[str, str] = {
     "plot_landscape": "codesign.experiments.figures",
     "plot_landscape_cross": "codesign.experiments.figures",
     "plot_optimization": "codesign.experiments.plots",
+    "record_final_design": "codesign.experiments.design",
     "plot_stress": "codesign.experiments.figures",
     "plot_table1": "codesign.experiments.figures",
     "run_experiment": "codesign.experiments.runner",
@@ -276,6 +278,7 @@ __all__ = [
     "plot_optimization",
     "plot_stress",
     "plot_table1",
+    "record_final_design",
     "run_experiment",
     "stress_cells",
     "stress_seeds",

@@ -38,6 +38,7 @@ __all__ = [
     "PaperSettings",
     "PolicyDesignProblem",
     "optimize_design",
+    "record_final_design",
 ]
 
 log = logging.getLogger(__name__)
@@ -288,3 +289,82 @@ def optimize_design(
 
         plot_optimization(result, out_path.with_suffix(".png"))
     return result
+
+
+def record_final_design(
+    result: OptimizationResult,
+    out: str | Path,
+    *,
+    policy: UniversalPolicy | str | Path | None = None,
+    every: int = 2,
+) -> dict[str, Any]:
+    """Render the test of d*, the run's final design: its first successful and its
+    first failed test rollout, as GIFs and filmstrips (for a look at what its test
+    success means).
+
+    The test rollouts are those behind the last iteration's test success (the
+    run's σ_ε, evaluator seed, action mode and test rollouts, read from
+    ``result.problem``; :meth:`~codesign.policy.PolicyEvaluator.record_test`).
+
+    Args:
+        result: A finished or partial run of :func:`optimize_design`.
+        out: The files' stem: ``<out>-test<j>-success.gif`` (and ``.png``), and
+            ``<out>-test<j>-failure...`` for the failed one.
+        policy: The policy the run used; ``None`` is the env's shipped policy.
+        every: Keep every ``every``-th frame (and the first and last).
+
+    Returns:
+        ``test_success`` (as measured again), and ``success`` and ``failure``: each
+        the rollout's ``index``, ``task``, ``length`` and the two files, or
+        ``None`` where every test rollout failed or every one succeeded.
+
+    Raises:
+        ValueError: a run without iterations, or not of :func:`optimize_design`
+            (its problem names no env), or a policy for another env.
+    """
+    problem = result.problem
+    if "env_id" not in problem or "test_rollouts" not in problem:
+        raise ValueError(
+            "the run's problem names no env: record_final_design renders runs of "
+            "optimize_design (a PolicyDesignProblem)"
+        )
+    if not result.iterations:
+        raise ValueError("the run has no iterations yet: there is no d* to record")
+    env_id = str(problem["env_id"])
+    n = int(problem["test_rollouts"])
+    design = result.iterations[-1].best_design
+    with PolicyEvaluator(
+        _resolve_policy(env_id, policy),
+        env_id,
+        sigma=problem["sigma"],
+        seed=int(problem["evaluator_seed"]),
+        deterministic=bool(problem["deterministic_actions"]),
+        robustness=False,
+    ) as ev:
+        rollouts = ev.test_results(design, n)
+        rate = float(np.mean([r.success for r in rollouts]))
+        recorded = result.iterations[-1].test_success
+        if rate != recorded:
+            log.warning(
+                "d*'s test success is %.3f here against %.3f in the run: another "
+                "policy, or another machine's arithmetic (docs/reproduction.md)",
+                rate,
+                recorded,
+            )
+        summary: dict[str, Any] = {"test_success": rate}
+        stem = Path(out)
+        stem.parent.mkdir(parents=True, exist_ok=True)
+        for key, wanted in (("success", True), ("failure", False)):
+            j = next((j for j, r in enumerate(rollouts) if r.success is wanted), None)
+            if j is None:
+                summary[key] = None
+                continue
+            rec = ev.record_test(design, j, n=n, every=every)
+            files = rec.save(stem.with_name(f"{stem.name}-test{j}-{key}"))
+            summary[key] = {
+                "index": j,
+                "task": ev.task_space.label(rec.task),
+                "length": rec.rollout.length,
+                **files,
+            }
+    return summary

@@ -291,15 +291,20 @@ class PolicyEvaluator:
         Raises:
             ValueError: ``n`` below 1, or a design outside the env's space.
         """
+        jobs = self._test_jobs(design, n)
+        results = self.run(jobs)
+        self.test_rollouts += len(jobs)
+        return results
+
+    def _test_jobs(
+        self, design: DesignLike, n: int
+    ) -> list[tuple[np.ndarray, int | float, int]]:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"n must be an integer >= 1, got {n!r}")
         d = self.design_space.validate(design)
         grid = self.task_space.grid(None if self.task_space.is_finite else max(2, n))
         tasks = [grid[j % len(grid)] for j in range(n)]
-        jobs = [(d, h, self._seed(TEST_STREAM, h, j)) for j, h in enumerate(tasks)]
-        results = self.run(jobs)
-        self.test_rollouts += len(jobs)
-        return results
+        return [(d, h, self._seed(TEST_STREAM, h, j)) for j, h in enumerate(tasks)]
 
     def record(
         self, design: DesignLike, task: TaskLike, *, rollout: int = 0, every: int = 2
@@ -322,11 +327,43 @@ class PolicyEvaluator:
         """
         if isinstance(rollout, bool) or not isinstance(rollout, int) or rollout < 0:
             raise ValueError(f"rollout must be an integer >= 0, got {rollout!r}")
-        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-            raise ValueError(f"every must be an integer >= 1, got {every!r}")
         d = self.design_space.validate(design)
         h = self.task_space.validate(task)
-        seed = self._seed(EVAL_STREAM, h, rollout)
+        return self._record(d, h, self._seed(EVAL_STREAM, h, rollout), every)
+
+    def record_test(
+        self, design: DesignLike, index: int, *, n: int = 25, every: int = 2
+    ) -> Recording:
+        """Roll out one of a design's test rollouts once more, rendering it: rollout
+        ``index`` of the ``n`` that :meth:`test_results` runs (same task, seed,
+        disturbances and actions), for instance to see why a test rollout failed.
+        Not counted in :attr:`test_rollouts`.
+
+        Args:
+            design: The design (physical units).
+            index: Which test rollout, ``0 <= index < n``; its task follows from it
+                (finite H: each task in turn; an interval: ``n`` equally spaced
+                values).
+            n: The number of test rollouts ``index`` is one of.
+            every: Keep every ``every``-th frame (and the first and last).
+
+        Raises:
+            ValueError: a design outside the env's space, ``n`` below 1, ``index``
+                outside ``[0, n)`` or ``every`` below 1.
+        """
+        jobs = self._test_jobs(design, n)
+        if isinstance(index, bool) or not isinstance(index, int | np.integer):
+            raise ValueError(f"index must be an integer, got {index!r}")
+        if not 0 <= index < n:
+            raise ValueError(f"index must be in [0, {n}) (n={n}), got {index}")
+        d, h, seed = jobs[int(index)]
+        return self._record(d, h, seed, every)
+
+    def _record(
+        self, d: np.ndarray, h: int | float, seed: int, every: int
+    ) -> Recording:
+        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+            raise ValueError(f"every must be an integer >= 1, got {every!r}")
         env = gym.make(
             self.env_id,
             disable_env_checker=True,

@@ -54,6 +54,37 @@ def test_optimize_design_runs_saves_and_resumes(tmp_path: Path) -> None:
     assert all(lo - 1e-6 <= d[0] <= hi + 1e-6 for r in b.iterations for d in r.designs)
 
 
+def test_record_final_design_renders_the_first_success_and_failure(
+    tmp_path: Path,
+) -> None:
+    # A strong disturbance, so that d*'s eight test rollouts are likely to hold both.
+    res = codesign.optimize_design(
+        "VPush", "ga", budget=1, sigma=0.9, n_rollouts=2, test_rollouts=8, n_envs=4
+    )
+    out = codesign.experiments.record_final_design(res, tmp_path / "sub" / "ga")
+    assert out["test_success"] == res.iterations[-1].test_success
+    with PolicyEvaluator(
+        UniversalPolicy.pretrained("codesign/VPush-v0"), sigma=0.9
+    ) as ev:
+        outcomes = [r.success for r in ev.test_results(res.final_design, 8)]
+    for key, wanted in (("success", True), ("failure", False)):
+        if wanted not in outcomes:
+            assert out[key] is None
+            continue
+        j = outcomes.index(wanted)  # the first of its kind
+        assert out[key]["index"] == j
+        assert out[key]["task"] == ("circle", "square")[j % 2]
+        assert out[key]["gif"] == str(tmp_path / "sub" / f"ga-test{j}-{key}.gif")
+        assert Path(out[key]["gif"]).stat().st_size > 1000
+        assert Path(out[key]["filmstrip"]).is_file()
+    empty = OptimizationResult.from_dict({**res.to_dict(), "iterations": []})
+    with pytest.raises(ValueError, match="no iterations"):
+        codesign.experiments.record_final_design(empty, tmp_path / "x")
+    other = OptimizationResult.from_dict({**res.to_dict(), "problem": {}})
+    with pytest.raises(ValueError, match="names no env"):
+        codesign.experiments.record_final_design(other, tmp_path / "x")
+
+
 def test_ga_and_bo_charge_every_task() -> None:
     for method in ("ga", "bo"):
         res = codesign.optimize_design("VPush", method, budget=2, seed=0, **SMALL)
@@ -111,6 +142,7 @@ def test_cli_optimize(tmp_path: Path) -> None:
             "--quiet",
             "--workers",
             "2",
+            "--record",
         ],
         capture_output=True,
         text=True,
@@ -128,6 +160,10 @@ def test_cli_optimize(tmp_path: Path) -> None:
     )
     assert summary["best_design"]["alpha3"] == here.final_design[0]
     assert summary["test_success"] == here.iterations[-1].test_success
+    recorded = summary["recorded"]
+    assert recorded["test_success"] == summary["test_success"]
+    shown = [recorded[k] for k in ("success", "failure") if recorded[k] is not None]
+    assert shown and all(Path(r["gif"]).parent == tmp_path for r in shown)
 
 
 def test_plotting_a_run_leaves_the_matplotlib_backend_alone(tmp_path: Path) -> None:

@@ -196,3 +196,27 @@ def test_a_recorded_rollout_is_the_one_evaluate_scores(
     with pytest.raises(ValueError, match="alpha3"):
         ev.record([9.0], 1)
     ev.close()
+
+
+@pytest.mark.parametrize("deterministic", [True, False])
+def test_a_recorded_test_rollout_is_the_one_test_results_runs(
+    deterministic: bool,
+) -> None:
+    ev = PolicyEvaluator(
+        UniversalPolicy.pretrained(ENV), sigma=0.5, deterministic=deterministic
+    )
+    results = ev.test_results([1.2], n=5)
+    recs = [ev.record_test([1.2], j, n=5, every=50) for j in range(5)]
+    assert [r.rollout for r in recs] == results
+    # Finite H: the tasks in turn, as test_results runs them.
+    assert [r.task for r in recs] == [j % ev.task_space.n_tasks for j in range(5)]
+    assert ev.test_rollouts == 5 and ev.rollouts == 0
+    # The test stream, not evaluate's: rollout 0 of (d, task 0) is another rollout.
+    assert recs[0].rollout != ev.record([1.2], 0).rollout
+    with pytest.raises(ValueError, match=r"index must be in \[0, 5\)"):
+        ev.record_test([1.2], 5, n=5)
+    with pytest.raises(ValueError, match="index must be an integer"):
+        ev.record_test([1.2], 1.0, n=5)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="n must be an integer >= 1"):
+        ev.record_test([1.2], 0, n=0)
+    ev.close()
