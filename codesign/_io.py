@@ -54,28 +54,37 @@ def package_versions(packages: Sequence[str] = STACK) -> dict[str, str]:
 
 @functools.cache
 def platform_info() -> dict[str, Any]:
-    """The machine a result was computed on: OS, CPU model, core count, and torch's
-    CPU kernels (its SIMD level and BLAS) if torch is loaded.
+    """The machine a result was computed on: OS, CPU model (with its family, model
+    and stepping numbers where Linux gives them: a virtual machine's model name can
+    be as vague as "AMD EPYC"), core count, and torch's CPU kernels (its SIMD level
+    and BLAS) if torch is loaded.
 
     Results are bit-identical from run to run on one machine, but floating-point
     kernels differ between CPUs, so another machine can move an optimiser's
     trajectory in its later digits (docs/reproduction.md); this says which it was.
     """
-    cpu = platform.processor() or ""
+    info: dict[str, str] = {}
     try:
         with open("/proc/cpuinfo") as fh:
             for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
+                key, _, value = line.partition(":")
+                key = key.strip()
+                if not key:  # the first processor's block ends here
                     break
+                if key in ("model name", "cpu family", "model", "stepping"):
+                    info[key] = value.strip()
     except OSError:
         pass
     out: dict[str, Any] = {
         "system": platform.system(),
         "machine": platform.machine(),
-        "cpu": cpu,
+        "cpu": info.get("model name") or platform.processor() or "",
         "cpu_count": os.cpu_count(),
     }
+    if "cpu family" in info:
+        out["cpu_id"] = "family {} model {} stepping {}".format(
+            info["cpu family"], info.get("model", "?"), info.get("stepping", "?")
+        )
     torch = sys.modules.get("torch")
     if torch is not None:
         out["torch_cpu_capability"] = torch.backends.cpu.get_cpu_capability()

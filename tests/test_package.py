@@ -37,3 +37,15 @@ def test_the_api_reference_is_current() -> None:
         timeout=300,
     )
     assert out.returncode == 0, out.stderr[-2000:]
+
+
+def test_platform_info_names_the_machine_and_torch_kernels() -> None:
+    import torch
+
+    from codesign._io import platform_info
+
+    info = platform_info()
+    assert info["cpu_count"] == os.cpu_count() and info["system"]
+    assert info["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    if Path("/proc/cpuinfo").is_file():  # Linux: the numbers a vague name lacks
+        assert info["cpu_id"].startswith("family ") and " stepping " in info["cpu_id"]

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from codesign._io import atomic_write_json, package_versions
+from codesign._io import atomic_write_json, package_versions, platform_info
 
 __all__ = [
     "FORMAT_VERSION",
@@ -112,6 +112,9 @@ class OptimizationResult:
         budget: The number of iterations asked for.
         problem: ``problem.describe()``.
         versions: :func:`package_versions` when the run started.
+        platform: :func:`~codesign._io.platform_info` when the run started (the
+            CPU's arithmetic can move a GP-based run in its later digits); ``{}``
+            for a result saved before it was recorded.
         iterations: The history, one record per finished iteration.
     """
 
@@ -122,6 +125,7 @@ class OptimizationResult:
     budget: int
     problem: dict[str, Any]
     versions: dict[str, str] = field(default_factory=package_versions)
+    platform: dict[str, Any] = field(default_factory=platform_info)
     iterations: list[IterationRecord] = field(default_factory=list)
 
     # -- views -------------------------------------------------------------------
@@ -186,6 +190,7 @@ class OptimizationResult:
             "budget": self.budget,
             "problem": _plain(self.problem),
             "versions": self.versions,
+            "platform": self.platform,
             "iterations": [r.to_dict() for r in self.iterations],
         }
 
@@ -206,6 +211,7 @@ class OptimizationResult:
             budget=int(data["budget"]),
             problem=data["problem"],
             versions=data["versions"],
+            platform=data.get("platform", {}),
             iterations=[IterationRecord.from_dict(r) for r in data["iterations"]],
         )
 

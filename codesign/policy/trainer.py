@@ -37,6 +37,7 @@ from torchrl.envs import ObservationNorm, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from codesign._io import platform_info
 from codesign.envs import env_class
 from codesign.policy.batched_env import BatchedEnv, EpisodeStats
 from codesign.policy.checkpoint import (
@@ -328,6 +329,7 @@ def _train(
             "batches": batch,
             "wall_time": wall,
             "versions": package_versions(),
+            "platform": platform_info(),
             "log": rows,
             "recent_successes": list(recent),
         }

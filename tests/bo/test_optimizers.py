@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -146,6 +147,10 @@ def test_result_file_is_json_with_metadata_and_no_temp_files(
     assert data["method"] == "mtbo" and data["seed"] == 0 and data["beta"] == 0.5
     assert data["config"]["rank"] == fast_mtbo.rank
     assert data["versions"]["botorch"] == "0.18.1"
+    # The machine it ran on; a result saved before that was recorded loads as {}.
+    assert data["platform"]["cpu_count"] == os.cpu_count() and data["platform"]["cpu"]
+    del data["platform"]
+    assert OptimizationResult.from_dict(data).platform == {}
     assert data["problem"]["task_space"]["names"] == ["task0", "task1"]
     assert "hyperparameters" in data["iterations"][-1]["info"]
     assert [p.name for p in path.parent.iterdir()] == ["mtbo.json"]

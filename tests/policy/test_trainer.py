@@ -109,6 +109,7 @@ def test_smoke_training_outputs(smoke_run: Path, smoke_config) -> None:  # type:
         "rng_torch",
         "env_state",
         "versions",
+        "platform",
         "seed",
         "obs_norm",
         "design_space",
