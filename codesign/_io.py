@@ -56,8 +56,9 @@ def package_versions(packages: Sequence[str] = STACK) -> dict[str, str]:
 def platform_info() -> dict[str, Any]:
     """The machine a result was computed on: OS, CPU model (with its family, model
     and stepping numbers where Linux gives them: a virtual machine's model name can
-    be as vague as "AMD EPYC"), core count, and torch's CPU kernels (its SIMD level
-    and BLAS) if torch is loaded.
+    be as vague as "AMD EPYC"), core count, torch's CPU kernels (its SIMD level and
+    BLAS) if torch is loaded, and the loaded BLAS libraries with the kernels each
+    chose (OpenBLAS's core type, for numpy and scipy).
 
     Results are bit-identical from run to run on one machine, but floating-point
     kernels differ between CPUs, so another machine can move an optimiser's
@@ -89,6 +90,19 @@ def platform_info() -> dict[str, Any]:
     if torch is not None:
         out["torch_cpu_capability"] = torch.backends.cpu.get_cpu_capability()
         out["torch_blas"] = "mkl" if torch.backends.mkl.is_available() else "other"
+    try:  # numpy's and scipy's BLAS pick their kernels by CPU too (OpenBLAS's core)
+        from threadpoolctl import threadpool_info
+
+        out["blas"] = sorted(
+            {
+                " ".join(str(i.get(k) or "?") for k in ("internal_api", "version"))
+                + f" ({i.get('architecture') or '?'})"
+                for i in threadpool_info()
+                if i.get("user_api") == "blas"
+            }
+        )
+    except ImportError:  # a dependency of botorch, but not of this module
+        pass
     return out
 
 

@@ -49,3 +49,5 @@ def test_platform_info_names_the_machine_and_torch_kernels() -> None:
     assert info["torch_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
     if Path("/proc/cpuinfo").is_file():  # Linux: the numbers a vague name lacks
         assert info["cpu_id"].startswith("family ") and " stepping " in info["cpu_id"]
+    # numpy's BLAS, with the kernels it chose for this CPU.
+    assert any(b.startswith(("openblas ", "mkl ")) for b in info["blas"])
