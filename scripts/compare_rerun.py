@@ -29,17 +29,24 @@ GP_ROWS = [r for r in ROWS if not r.startswith("ga_")]
 PRIMARY_SEEDS = [1, 2, 3, 4]  # seed 0's rerun was read before the pre-registration
 
 
-def _shared_start(row: str, seed: int) -> int:
-    """Iterations at the start of the two histories that are identical."""
-    key = f"table1/Catch/{row}/seed{seed}.json"
-    a = OptimizationResult.load(ROOT / key).comparable()
-    b = OptimizationResult.load(RERUN / key).comparable()
+def identical_start(a: list, b: list) -> int:
+    """How many iterations at the start of two histories (``comparable()``) are
+    identical."""
     n = 0
     for x, y in zip(a, b, strict=False):
         if x != y:
             break
         n += 1
     return n
+
+
+def _shared_start(row: str, seed: int) -> int:
+    """Iterations at the start of the two histories that are identical."""
+    key = f"table1/Catch/{row}/seed{seed}.json"
+    return identical_start(
+        OptimizationResult.load(ROOT / key).comparable(),
+        OptimizationResult.load(RERUN / key).comparable(),
+    )
 
 
 def main() -> int:

@@ -28,6 +28,8 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from compare_rerun import identical_start  # scripts/, beside this one
+
 from codesign._io import platform_info
 from codesign.bo import OptimizationResult
 
@@ -97,15 +99,6 @@ def run_setting(root: Path, name: str) -> str:
     return f"{name}: exit {proc.returncode}"
 
 
-def _shared(a: list, b: list) -> int:
-    n = 0
-    for x, y in zip(a, b, strict=False):
-        if x != y:
-            break
-        n += 1
-    return n
-
-
 def compare(root: Path) -> dict:
     trees = {"committed": RESULTS, "previous_vm": RESULTS / "rerun_vm"}
     trees.update({name: root / name for name in SETTINGS})
@@ -121,7 +114,7 @@ def compare(root: Path) -> dict:
             name: {
                 "q_e5": float(r.test_successes[-5:].mean()),
                 "identical_iterations": {
-                    m: _shared(hist[name], hist[m]) for m in runs if m != name
+                    m: identical_start(hist[name], hist[m]) for m in runs if m != name
                 },
             }
             for name, r in runs.items()
