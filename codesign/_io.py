@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import IO, Any
 
 __all__ = [
+    "KERNEL_ENV",
     "STACK",
     "atomic_write",
     "atomic_write_json",
@@ -52,13 +53,26 @@ def package_versions(packages: Sequence[str] = STACK) -> dict[str, str]:
     return out
 
 
-@functools.cache
+#: Environment variables that steer which numerical kernels the stack runs, recorded
+#: by :func:`platform_info` where set (docs/reproduction.md, "What moves a run").
+KERNEL_ENV = (
+    "ATEN_CPU_CAPABILITY",
+    "MKL_CBWR",
+    "MKL_ENABLE_INSTRUCTIONS",
+    "MKL_NUM_THREADS",
+    "OPENBLAS_CORETYPE",
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+)
+
+
 def platform_info() -> dict[str, Any]:
     """The machine a result was computed on: OS, CPU model (with its family, model
     and stepping numbers where Linux gives them: a virtual machine's model name can
     be as vague as "AMD EPYC"), core count, torch's CPU kernels (its SIMD level and
     BLAS) if torch is loaded, and the loaded BLAS libraries with the kernels each
-    chose (OpenBLAS's core type, for numpy and scipy).
+    chose (OpenBLAS's core type, for numpy and scipy), and those of
+    :data:`KERNEL_ENV` that are set.
 
     Results are bit-identical from run to run on one machine, but floating-point
     kernels differ between CPUs, so another machine can move an optimiser's
@@ -90,6 +104,9 @@ def platform_info() -> dict[str, Any]:
     if torch is not None:
         out["torch_cpu_capability"] = torch.backends.cpu.get_cpu_capability()
         out["torch_blas"] = "mkl" if torch.backends.mkl.is_available() else "other"
+    steering = {k: os.environ[k] for k in KERNEL_ENV if k in os.environ}
+    if steering:
+        out["kernel_env"] = steering
     try:  # numpy's and scipy's BLAS pick their kernels by CPU too (OpenBLAS's core)
         from threadpoolctl import threadpool_info
 

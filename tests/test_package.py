@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 
 def _policy_after_import(env: dict[str, str]) -> str:
     code = "import os, codesign, torch; print(os.environ.get('OMP_WAIT_POLICY'))"
@@ -42,7 +44,7 @@ def test_the_api_reference_is_current() -> None:
 def test_platform_info_names_the_machine_and_torch_kernels() -> None:
     import torch
 
-    from codesign._io import platform_info
+    from codesign._io import KERNEL_ENV, platform_info
 
     info = platform_info()
     assert info["cpu_count"] == os.cpu_count() and info["system"]
@@ -51,3 +53,10 @@ def test_platform_info_names_the_machine_and_torch_kernels() -> None:
         assert info["cpu_id"].startswith("family ") and " stepping " in info["cpu_id"]
     # numpy's BLAS, with the kernels it chose for this CPU.
     assert any(b.startswith(("openblas ", "mkl ")) for b in info["blas"])
+    # A setting that steers the kernels is recorded with it, and only one that is set.
+    with pytest.MonkeyPatch.context() as mp:
+        for name in KERNEL_ENV:
+            mp.delenv(name, raising=False)
+        assert "kernel_env" not in platform_info()
+        mp.setenv("OPENBLAS_CORETYPE", "Haswell")
+        assert platform_info()["kernel_env"] == {"OPENBLAS_CORETYPE": "Haswell"}
