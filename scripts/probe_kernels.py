@@ -5,7 +5,8 @@ Catch's Table I units at seed 0, with the committed fig5 policies, rerun on this
 machine under settings of the libraries that pick kernels by CPU: torch's SIMD level
 (``ATEN_CPU_CAPABILITY``), MKL's code path and its conditional numerical
 reproducibility (``MKL_CBWR``, ``MKL_ENABLE_INSTRUCTIONS``), the BLAS threads, and
-the OpenBLAS core type of numpy and scipy (``OPENBLAS_CORETYPE``). Each setting's
+the OpenBLAS core type of numpy and scipy (``OPENBLAS_CORETYPE``, and the cache size
+``OPENBLAS_L2_SIZE`` it blocks by), each set or unset. Each setting's
 histories are compared with the committed ones, with those of the rerun on the
 previous VM (``results/rerun_vm``, torch AVX2), and with one another: the length of
 the identical start of two histories, and each run's Q_e5.
@@ -38,9 +39,16 @@ RESULTS = REPO / "results"
 GP_ROWS = ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "mtbo_w1_b1", "bo_wlt1_b1", "bo_w1_b1")
 TWO_ROWS = ("mtbo_wlt1_b1", "bo_w1_b1")
 
-#: name -> (environment variables, rows); "default" is the machine as it comes.
-SETTINGS: dict[str, tuple[dict[str, str], tuple[str, ...]]] = {
+#: name -> (environment variables, None to unset one; rows). "default" is the
+#: machine as it comes; the project's VMs set OPENBLAS_CORETYPE=Haswell and
+#: OPENBLAS_L2_SIZE=512 in their environment.
+SETTINGS: dict[str, tuple[dict[str, str | None], tuple[str, ...]]] = {
     "default": ({}, GP_ROWS),
+    "openblas_detected": (
+        {"OPENBLAS_CORETYPE": None, "OPENBLAS_L2_SIZE": None},
+        GP_ROWS,
+    ),
+    "openblas_l2_detected": ({"OPENBLAS_L2_SIZE": None}, TWO_ROWS),
     "torch_avx2": ({"ATEN_CPU_CAPABILITY": "avx2"}, GP_ROWS),
     "torch_avx2_mkl_cnr_avx2": (
         {"ATEN_CPU_CAPABILITY": "avx2", "MKL_CBWR": "AVX2"},
@@ -92,10 +100,11 @@ def run_setting(root: Path, name: str) -> str:
     cmd = [str(REPO / ".venv/bin/codesign"), "experiment", "table1", "--preset"]
     cmd += ["paper", "--env", "Catch", "--seeds", "0", "--rows", *rows]
     cmd += ["--root", str(tree), "--backend", "inline", "--quiet"]
+    env = {**os.environ, **{k: v for k, v in env_vars.items() if v is not None}}
+    for k in (k for k, v in env_vars.items() if v is None):
+        env.pop(k, None)
     with open(tree / "run.log", "w") as log:
-        proc = subprocess.run(
-            cmd, env={**os.environ, **env_vars}, stdout=log, stderr=log, check=False
-        )
+        proc = subprocess.run(cmd, env=env, stdout=log, stderr=log, check=False)
     return f"{name}: exit {proc.returncode}"
 
 

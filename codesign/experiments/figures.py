@@ -17,6 +17,7 @@ so instead of drawing anything.
 
 from __future__ import annotations
 
+import io
 import math
 import textwrap
 from collections.abc import Iterable, Sequence
@@ -27,6 +28,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from PIL import Image
 
 from codesign.envs.rendering import COLORS, Canvas
 from codesign.experiments import analysis
@@ -81,10 +83,21 @@ def _subplots(
 
 
 def _save(fig: Figure, path: str | Path) -> Path:
-    """Write ``path`` as PNG and the same figure as PDF beside it."""
+    """Write ``path`` as PNG and the same figure as PDF beside it.
+
+    The PNG is a 256-colour palette image: a third of the bytes of matplotlib's RGBA
+    PNG for these plots, with no difference to the eye (the notebooks embed it); the
+    PDF is the vector original.
+    """
     path = Path(path).with_suffix(".png")
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=_DPI)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=_DPI)
+    with Image.open(buf) as rgba:
+        flat = Image.alpha_composite(
+            Image.new("RGBA", rgba.size, "white"), rgba.convert("RGBA")
+        )
+        flat.convert("RGB").quantize(256).save(path, optimize=True)
     fig.savefig(path.with_suffix(".pdf"))
     return path
 

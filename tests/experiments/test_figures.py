@@ -289,3 +289,28 @@ def test_plot_landscape_of_a_line(
         figures.plot_landscape(
             pd.concat([frame, frame.assign(box="")]), tmp_path / "x.png"
         )
+
+
+def test_saved_pngs_are_palette_images_true_to_the_figure(tmp_path: Path) -> None:
+    import io
+
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(4, 3))
+    ax = fig.subplots()
+    x = np.linspace(0, 6, 200)
+    for k in range(6):
+        ax.plot(x, np.sin(x + k), label=f"k={k}")
+    ax.fill_between(x, -0.5, 0.5, alpha=0.3)
+    ax.legend()
+    path = figures._save(fig, tmp_path / "f")
+    _png_ok(path)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=figures._DPI)
+    with Image.open(path) as saved, Image.open(buf) as full:
+        assert saved.mode == "P" and saved.size == full.size
+        a = np.asarray(saved.convert("RGB"), dtype=float)
+        b = np.asarray(full.convert("RGB"), dtype=float)
+    # 256 colours: a few levels off at most, on average well under one.
+    assert np.abs(a - b).mean() < 1.0 and np.percentile(np.abs(a - b), 99) < 16
+    assert path.stat().st_size < len(buf.getvalue())

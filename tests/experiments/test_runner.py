@@ -97,7 +97,10 @@ def progress_rows(path: Path) -> list[dict[str, str]]:
 
 
 def no_wall(d: dict[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in d.items() if k not in WALL}
+    # Without the wall times and the platform, which names the process's kernel
+    # settings too (Ray sets OMP_NUM_THREADS in its workers).
+    assert "platform" in d or "unit" not in d
+    return {k: v for k, v in d.items() if k not in WALL | {"platform"}}
 
 
 def same_training(a: Path, b: Path) -> None:
