@@ -411,6 +411,47 @@ def _cmd_envs(args: argparse.Namespace) -> int:
     return 0
 
 
+# -- info ------------------------------------------------------------------------
+def _cmd_info(args: argparse.Namespace) -> int:
+    # Load what a run loads, so the BLAS libraries and torch's kernels are all seen.
+    import textwrap
+
+    import numpy as np
+    import scipy.linalg
+    import torch
+
+    from codesign._io import git_revision, package_versions, platform_info
+
+    np.ones(2) @ np.ones(2)
+    scipy.linalg.cho_factor(np.eye(2))
+    torch.ones(2) @ torch.ones(2)
+    versions, git, plat = package_versions(), git_revision(), platform_info()
+    if args.json:
+        print(
+            json.dumps({"versions": versions, "git": git, "platform": plat}, indent=2)
+        )
+        return 0
+    print(f"codesign {versions['codesign']} (git {git[:12]})")
+    # One package and its version never split over two lines.
+    stack = [f"{k}\0{v}" for k, v in versions.items() if k != "codesign"]
+    for line in textwrap.wrap(", ".join(stack), 86):
+        print("  " + line.replace("\0", " "))
+    cpu = plat["cpu"] + (f" ({plat['cpu_id']})" if "cpu_id" in plat else "")
+    print(f"cpu       {cpu}, {plat['cpu_count']} cores, {plat['system']}")
+    print(
+        f"torch     {plat.get('torch_cpu_capability')} kernels, "
+        f"BLAS {plat.get('torch_blas')}"
+    )
+    print("blas      " + "; ".join(plat.get("blas", [])))
+    env = plat.get("kernel_env", {})
+    print(
+        "kernels   "
+        + (", ".join(f"{k}={v}" for k, v in env.items()) or "nothing set")
+        + "  (what moves a GP-based run: docs/reproduction.md)"
+    )
+    return 0
+
+
 # -- check -----------------------------------------------------------------------
 def _cmd_check(args: argparse.Namespace) -> int:
     from codesign.envs import CHECKS, ContractError, check_contract
@@ -630,6 +671,17 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", help="the GIF's path (default out/record/<Env>.gif; PNG beside it)"
     )
     p.set_defaults(func=_cmd_record)
+
+    p = sub.add_parser(
+        "info",
+        help="the versions, the machine and the numerical kernels a run here uses",
+        description="Print the stack's versions, the git revision, the CPU, torch's "
+        "kernels, the BLAS libraries with the kernels each chose, and the set "
+        "environment variables that steer them: what every result records as its "
+        "provenance, to compare with a record made elsewhere.",
+    )
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_info)
 
     p = sub.add_parser(
         "envs",

@@ -192,3 +192,16 @@ def test_record_renders_a_test_rollout(tmp_path: Path) -> None:
     assert both.returncode == 2 and "not allowed with argument" in both.stderr
     neither = run("record", "VPush", "--design", "1.2")
     assert neither.returncode == 2 and "--task --test" in neither.stderr
+
+
+def test_info_names_the_stack_the_machine_and_the_kernels() -> None:
+    res = run("info", "--json")
+    assert res.returncode == 0, res.stderr[-2000:]
+    info = json.loads(res.stdout)
+    assert info["versions"]["torch"] == "2.13.0+cpu" and info["git"]
+    plat = info["platform"]
+    assert plat["cpu_count"] == os.cpu_count() and plat["torch_cpu_capability"]
+    assert plat["blas"] and all("(" in b for b in plat["blas"])  # with its kernels
+    text = run("info")
+    assert text.returncode == 0 and "blas      openblas" in text.stdout
+    assert "kernels   " in text.stdout
