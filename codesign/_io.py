@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import os
 import platform
 import subprocess
@@ -17,12 +18,15 @@ from typing import IO, Any
 
 __all__ = [
     "KERNEL_ENV",
+    "KERNEL_FIELDS",
     "STACK",
     "atomic_write",
     "atomic_write_json",
     "git_revision",
+    "kernel_mismatch",
     "package_versions",
     "platform_info",
+    "warn_if_kernels_moved",
 ]
 
 #: The packages whose versions are recorded with every result and checkpoint.
@@ -122,6 +126,66 @@ def platform_info() -> dict[str, Any]:
     except ImportError:  # a dependency of botorch, but not of this module
         pass
     return out
+
+
+#: The fields of :func:`platform_info` that decide which numerical kernels a run uses.
+KERNEL_FIELDS = (
+    "cpu",
+    "cpu_id",
+    "torch_cpu_capability",
+    "torch_blas",
+    "blas",
+    "kernel_env",
+)
+
+
+def kernel_mismatch(
+    recorded: dict[str, Any], current: dict[str, Any] | None = None
+) -> list[str]:
+    """The :data:`KERNEL_FIELDS` in which a record's platform and this machine's
+    (``current``, default :func:`platform_info`) differ; ``[]`` for a record made
+    before platforms were recorded (``{}``).
+
+    A BLAS library listed on one side only is not a difference (it may not have
+    been loaded yet); the same library with other kernels is.
+    """
+    if not recorded:
+        return []
+    current = platform_info() if current is None else current
+    out = []
+    for key in KERNEL_FIELDS:
+        a, b = recorded.get(key), current.get(key)
+        if key == "blas" and a is not None and b is not None:
+            libs_a = dict(_blas_parts(x) for x in a)
+            libs_b = dict(_blas_parts(x) for x in b)
+            if any(libs_a[lib] != libs_b[lib] for lib in libs_a.keys() & libs_b.keys()):
+                out.append(key)
+        elif a != b:
+            out.append(key)
+    return out
+
+
+def warn_if_kernels_moved(
+    recorded: dict[str, Any], what: str, logger: logging.Logger
+) -> list[str]:
+    """Log a warning where a run recorded on other kernels is resumed here; returns
+    :func:`kernel_mismatch`."""
+    moved = kernel_mismatch(recorded)
+    if moved:
+        logger.warning(
+            "resuming %s on other numerical kernels than it started on (%s differ): "
+            "the rest of the run can differ from an uninterrupted run on either "
+            "machine (docs/reproduction.md, 'What moves a run')",
+            what,
+            ", ".join(moved),
+        )
+    return moved
+
+
+def _blas_parts(entry: str) -> tuple[str, str]:
+    """``"openblas 0.3.30 (Haswell)"`` -> ``("openblas 0.3.30", "Haswell")``."""
+    lib, _, arch = entry.partition(" (")
+    return lib, arch.rstrip(")")
 
 
 @functools.cache

@@ -60,3 +60,20 @@ def test_platform_info_names_the_machine_and_torch_kernels() -> None:
         assert "kernel_env" not in platform_info()
         mp.setenv("OPENBLAS_CORETYPE", "Haswell")
         assert platform_info()["kernel_env"] == {"OPENBLAS_CORETYPE": "Haswell"}
+
+
+def test_kernel_mismatch_names_the_fields_that_decide_the_kernels() -> None:
+    import numpy  # noqa: F401  (its BLAS is loaded)
+
+    from codesign._io import kernel_mismatch, platform_info
+
+    here = platform_info()
+    assert kernel_mismatch(here) == [] and kernel_mismatch({}) == []
+    lib = here["blas"][0].split(" (")[0]
+    other = {**here, "blas": [f"{lib} (OtherCore)"], "torch_cpu_capability": "X"}
+    assert kernel_mismatch(other) == ["torch_cpu_capability", "blas"]
+    # A library on one side only is not a difference: it may not be loaded yet.
+    assert kernel_mismatch({**here, "blas": ["another 1.0 (Core)"]}) == []
+    assert kernel_mismatch({**here, "kernel_env": {"MKL_CBWR": "AVX2"}}) == [
+        "kernel_env"
+    ]

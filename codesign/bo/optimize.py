@@ -33,6 +33,7 @@ from pathlib import Path
 
 import torch
 
+from codesign._io import warn_if_kernels_moved
 from codesign.bo._seeding import validate_seed
 from codesign.bo.ax_bo import BOConfig, run_bo
 from codesign.bo.ga import GAConfig, run_ga
@@ -160,6 +161,8 @@ def optimize(
             saved.iterations = saved.iterations[:budget]
             result = saved
             logger.info("resuming %s at iteration %d", path, len(result.iterations))
+            if len(result.iterations) < budget:
+                warn_if_kernels_moved(result.platform, str(path), logger)
         else:
             logger.info("nothing to resume at %s; starting afresh", path)
     elif path is not None and path.exists():

@@ -37,7 +37,7 @@ from torchrl.envs import ObservationNorm, TransformedEnv
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from codesign._io import platform_info
+from codesign._io import platform_info, warn_if_kernels_moved
 from codesign.envs import env_class
 from codesign.policy.batched_env import BatchedEnv, EpisodeStats
 from codesign.policy.checkpoint import (
@@ -194,6 +194,8 @@ def train(
     if resume and ckpt_path.exists():
         saved = load_checkpoint(ckpt_path, env_id=config.env_id)
         _check_resumable(saved, config, ckpt_path)
+        if saved["frames"] < config.total_frames:  # something is left to train
+            warn_if_kernels_moved(saved.get("platform", {}), str(ckpt_path), log)
     elif not resume and ckpt_path.exists():
         raise FileExistsError(
             f"{ckpt_path} exists; pass resume=True (--resume) to continue it or choose "

@@ -156,6 +156,27 @@ def test_result_file_is_json_with_metadata_and_no_temp_files(
     assert [p.name for p in path.parent.iterdir()] == ["mtbo.json"]
 
 
+def test_resuming_on_other_kernels_warns(finite2, tmp_path, caplog) -> None:
+    path = tmp_path / "run.json"
+    optimize(finite2, "ga", budget=2, beta=1.0, seed=0, out_path=path)
+    data = json.loads(path.read_text())
+    assert data["platform"]["blas"], "numpy's BLAS is loaded here"
+    lib = data["platform"]["blas"][0].split(" (")[0]
+    data["platform"]["blas"] = [f"{lib} (ElsewhereCore)", "some-other-blas 1 (X)"]
+    path.write_text(json.dumps(data))
+    with caplog.at_level("WARNING", logger="codesign.bo.optimize"):
+        optimize(finite2, "ga", budget=3, beta=1.0, seed=0, out_path=path, resume=True)
+    assert "other numerical kernels" in caplog.text and "(blas differ)" in caplog.text
+    # The record keeps the machine the run started on, so it warns again next time.
+    assert OptimizationResult.load(path).platform == data["platform"]
+    caplog.clear()
+    here = tmp_path / "here.json"
+    optimize(finite2, "ga", budget=2, beta=1.0, seed=0, out_path=here)
+    with caplog.at_level("WARNING", logger="codesign.bo.optimize"):  # started here
+        optimize(finite2, "ga", budget=3, beta=1.0, seed=0, out_path=here, resume=True)
+    assert "other numerical kernels" not in caplog.text
+
+
 def test_resume_refuses_a_different_run(fast_mtbo, finite2, tmp_path) -> None:
     path = tmp_path / "run.json"
     optimize(finite2, "ga", budget=2, beta=1.0, seed=0, out_path=path)

@@ -276,3 +276,25 @@ def test_skipping_unused_robustness_trains_identically(tmp_path: Path) -> None:
     logged = [r["robustness"] for r in rows if int(r["episodes"]) > 0]
     assert logged and all(x == "nan" for x in logged)
     assert all(r["robustness"] != "nan" for r in rows_on if int(r["episodes"]) > 0)
+
+
+def test_resuming_on_other_kernels_warns(
+    smoke_run: Path,
+    tmp_path: Path,
+    smoke_config,  # type: ignore[no-untyped-def]
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    import shutil
+
+    out = tmp_path / "moved"
+    shutil.copytree(smoke_run, out)
+    ckpt = load_checkpoint(out / "checkpoint.pt")
+    more = smoke_config(total_frames=ckpt["frames"] + smoke_config().frames_per_batch)
+    save_checkpoint(out / "checkpoint.pt", {**ckpt, "platform": {"cpu": "elsewhere"}})
+    with caplog.at_level("WARNING", logger="codesign.policy.trainer"):
+        train(more, out, resume=True, progress=False)
+    assert "other numerical kernels" in caplog.text and "cpu" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="codesign.policy.trainer"):  # same machine
+        train(more, out, resume=True, progress=False)
+    assert "other numerical kernels" not in caplog.text
