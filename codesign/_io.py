@@ -129,9 +129,10 @@ def platform_info() -> dict[str, Any]:
 
 
 #: The fields of :func:`platform_info` that decide which numerical kernels a run uses.
+#: ``cpu_id`` is not one: two of the project's VMs, family 26 and an older one, ran
+#: the same kernels and gave bit-identical runs (docs/reproduction.md).
 KERNEL_FIELDS = (
     "cpu",
-    "cpu_id",
     "torch_cpu_capability",
     "torch_blas",
     "blas",
