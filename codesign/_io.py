@@ -18,6 +18,7 @@ from typing import IO, Any
 
 __all__ = [
     "KERNEL_ENV",
+    "KERNEL_ENV_UNSEEN",
     "KERNEL_FIELDS",
     "STACK",
     "atomic_write",
@@ -128,6 +129,11 @@ def platform_info() -> dict[str, Any]:
     return out
 
 
+#: The variables of :data:`KERNEL_ENV` whose effect no other field of
+#: :func:`platform_info` shows (MKL's code path; OpenBLAS's core type shows in
+#: ``blas``, torch's SIMD level in ``torch_cpu_capability``).
+KERNEL_ENV_UNSEEN = ("MKL_CBWR", "MKL_ENABLE_INSTRUCTIONS")
+
 #: The fields of :func:`platform_info` that decide which numerical kernels a run uses.
 #: ``cpu_id`` is not one: two of the project's VMs, family 26 and an older one, ran
 #: the same kernels and gave bit-identical runs (docs/reproduction.md).
@@ -147,8 +153,11 @@ def kernel_mismatch(
     (``current``, default :func:`platform_info`) differ; ``[]`` for a record made
     before platforms were recorded (``{}``).
 
-    A BLAS library listed on one side only is not a difference (it may not have
-    been loaded yet); the same library with other kernels is.
+    A field the record lacks (made before it was recorded) is not a difference, nor
+    is a BLAS library listed on one side only (it may not have been loaded yet); the
+    same library with other kernels is. Of ``kernel_env`` only
+    :data:`KERNEL_ENV_UNSEEN` count: the other variables show in the kernels the
+    other fields name.
     """
     if not recorded:
         return []
@@ -156,10 +165,19 @@ def kernel_mismatch(
     out = []
     for key in KERNEL_FIELDS:
         a, b = recorded.get(key), current.get(key)
-        if key == "blas" and a is not None and b is not None:
+        if key == "blas":
+            if a is None or b is None:
+                continue
             libs_a = dict(_blas_parts(x) for x in a)
             libs_b = dict(_blas_parts(x) for x in b)
             if any(libs_a[lib] != libs_b[lib] for lib in libs_a.keys() & libs_b.keys()):
+                out.append(key)
+        elif key == "kernel_env":
+            if "blas" not in recorded:  # recorded before kernel_env was
+                continue
+            unseen_a = {k: v for k, v in (a or {}).items() if k in KERNEL_ENV_UNSEEN}
+            unseen_b = {k: v for k, v in (b or {}).items() if k in KERNEL_ENV_UNSEEN}
+            if unseen_a != unseen_b:
                 out.append(key)
         elif a != b:
             out.append(key)

@@ -426,11 +426,13 @@ def _cmd_info(args: argparse.Namespace) -> int:
     scipy.linalg.cho_factor(np.eye(2))
     torch.ones(2) @ torch.ones(2)
     versions, git, plat = package_versions(), git_revision(), platform_info()
+    against = _kernels_against(args.against, plat) if args.against else None
     if args.json:
-        print(
-            json.dumps({"versions": versions, "git": git, "platform": plat}, indent=2)
-        )
-        return 0
+        out = {"versions": versions, "git": git, "platform": plat}
+        if against is not None:
+            out["against"] = against
+        print(json.dumps(out, indent=2))
+        return 0 if against is None or against["same_kernels"] else 1
     print(f"codesign {versions['codesign']} (git {git[:12]})")
     # One package and its version never split over two lines.
     stack = [f"{k}\0{v}" for k, v in versions.items() if k != "codesign"]
@@ -449,7 +451,50 @@ def _cmd_info(args: argparse.Namespace) -> int:
         + (", ".join(f"{k}={v}" for k, v in env.items()) or "nothing set")
         + "  (what moves a GP-based run: docs/reproduction.md)"
     )
-    return 0
+    if against is None:
+        return 0
+    rec = against["recorded"]
+    print(f"against   {against['file']}")
+    if not rec:
+        print("          records no platform (made before 2026-12-24): whether it ran")
+        print("          on these kernels is unknown")
+    elif against["same_kernels"]:
+        print(
+            "          the same kernels: a rerun here should reproduce it bit for bit"
+        )
+    else:
+        print("          other kernels: a GP-based rerun here can part from it in its")
+        print("          later digits, and its search with them")
+        for key in against["differ"]:
+            was, now = rec.get(key), plat.get(key)
+            print(f"            {key}: recorded {was!r}, here {now!r}")
+    return 0 if against["same_kernels"] else 1
+
+
+def _kernels_against(path: str, here: dict[str, Any]) -> dict[str, Any]:
+    """A record's platform (a unit record, an optimiser run's JSON or a training
+    checkpoint) compared with this machine's kernels."""
+    from codesign._io import kernel_mismatch
+
+    source = Path(path)
+    if not source.is_file():
+        raise SystemExit(f"--against: no file {path!r}")
+    if source.suffix in (".pt", ".pth"):
+        from codesign.policy import load_checkpoint
+
+        recorded = load_checkpoint(source).get("platform", {})
+    else:
+        try:
+            recorded = json.loads(source.read_text()).get("platform", {})
+        except (ValueError, AttributeError):
+            raise SystemExit(f"--against: {path!r} is not a JSON record") from None
+    differ = kernel_mismatch(recorded, here)
+    return {
+        "file": str(source),
+        "recorded": recorded,
+        "differ": differ,
+        "same_kernels": bool(recorded) and not differ,
+    }
 
 
 # -- check -----------------------------------------------------------------------
@@ -681,6 +726,12 @@ def build_parser() -> argparse.ArgumentParser:
         "provenance, to compare with a record made elsewhere.",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument(
+        "--against",
+        metavar="RECORD",
+        help="a unit record, optimiser run (.json) or training checkpoint (.pt): say "
+        "whether it ran on this machine's kernels (exit status 1 if not, or unknown)",
+    )
     p.set_defaults(func=_cmd_info)
 
     p = sub.add_parser(

@@ -205,3 +205,23 @@ def test_info_names_the_stack_the_machine_and_the_kernels() -> None:
     text = run("info")
     assert text.returncode == 0 and "blas      openblas" in text.stdout
     assert "kernels   " in text.stdout
+
+
+def test_info_against_a_record_says_whether_it_ran_on_these_kernels(
+    tmp_path: Path,
+) -> None:
+    here = json.loads(run("info", "--json").stdout)["platform"]
+    record = tmp_path / "seed0.unit.json"
+    record.write_text(json.dumps({"unit": {}, "platform": here}))
+    same = run("info", "--against", str(record))
+    assert same.returncode == 0 and "the same kernels" in same.stdout
+    lib = here["blas"][0].split(" (")[0]
+    record.write_text(json.dumps({"platform": {**here, "blas": [f"{lib} (Other)"]}}))
+    other = run("info", "--against", str(record), "--json")
+    assert other.returncode == 1
+    assert json.loads(other.stdout)["against"]["differ"] == ["blas"]
+    record.write_text(json.dumps({"unit": {}}))  # made before platforms were recorded
+    unknown = run("info", "--against", str(record))
+    assert unknown.returncode == 1 and "records no platform" in unknown.stdout
+    missing = run("info", "--against", str(tmp_path / "none.json"))
+    assert missing.returncode != 0 and "no file" in missing.stderr

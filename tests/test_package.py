@@ -77,3 +77,8 @@ def test_kernel_mismatch_names_the_fields_that_decide_the_kernels() -> None:
     assert kernel_mismatch({**here, "kernel_env": {"MKL_CBWR": "AVX2"}}) == [
         "kernel_env"
     ]
+    # OpenBLAS's core type shows in "blas": the variable alone is no difference.
+    assert kernel_mismatch({**here, "kernel_env": {"OPENBLAS_CORETYPE": "Zen"}}) == []
+    # A record made before "blas" and "kernel_env" were recorded: unknown, not other.
+    old = {k: v for k, v in here.items() if k not in ("blas", "kernel_env")}
+    assert kernel_mismatch(old) == []
