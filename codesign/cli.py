@@ -563,6 +563,23 @@ def _parse_box(
     return box
 
 
+def _parse_windows(specs: list[str] | None) -> list[tuple[int, int]] | None:
+    """``--windows START:STOP ...`` as ``(start, stop)`` pairs."""
+    if specs is None:
+        return None
+    out = []
+    for spec in specs:
+        try:
+            start, stop = (int(x) for x in spec.split(":"))
+        except ValueError:
+            raise ValueError(
+                f"--windows {spec!r}: write START:STOP, iterations START to STOP - 1 "
+                "(e.g. --windows 5:15)"
+            ) from None
+        out.append((start, stop))
+    return out
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from codesign.experiments.backends import check_backend
     from codesign.experiments.runner import (
@@ -584,6 +601,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "stream": args.stream,
         "grid": args.grid,
         "box": _parse_box(args.box),
+        "windows": _parse_windows(args.windows),
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -888,6 +906,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="landscape: a sub-box of the design box; each coordinate named is held "
         "at VALUE or spans LOW:HIGH with --grid points (its files end in "
         "-box-<label>)",
+    )
+    p.add_argument(
+        "--windows",
+        nargs="+",
+        metavar="START:STOP",
+        help="retest: also retest the d_i* of iterations START to STOP - 1 of every "
+        "run, with the retest's rollouts (files under window/)",
     )
     p.add_argument(
         "--backend",

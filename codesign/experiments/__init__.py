@@ -43,6 +43,8 @@ if TYPE_CHECKING:
         stress_seeds,
         strong_vs_training,
         table1,
+        window_frame,
+        window_seeds,
     )
     from codesign.experiments.config import (
         FACTORIAL_ROWS,
@@ -103,6 +105,7 @@ if TYPE_CHECKING:
         TrainUnit,
         Unit,
         UnitConfigError,
+        WindowRetestUnit,
         box_label,
         landscape_box,
     )
@@ -129,6 +132,7 @@ _LAZY: dict[str, str] = {
     "PaperSettings": "codesign.experiments.design",
     "PolicyDesignProblem": "codesign.experiments.design",
     "RetestUnit": "codesign.experiments.units",
+    "WindowRetestUnit": "codesign.experiments.units",
     "STRESS_SIGMAS": "codesign.experiments.config",
     "STRONG_FACTORIAL_ROWS": "codesign.experiments.config",
     "STRONG_ROWS": "codesign.experiments.config",
@@ -189,6 +193,8 @@ _LAZY: dict[str, str] = {
     "strong_vs_training": "codesign.experiments.analysis",
     "table1": "codesign.experiments.analysis",
     "table1_markdown": "codesign.experiments.figures",
+    "window_frame": "codesign.experiments.analysis",
+    "window_seeds": "codesign.experiments.analysis",
 }
 
 
@@ -241,6 +247,7 @@ __all__ = [
     "Unit",
     "UnitConfigError",
     "UnitResult",
+    "WindowRetestUnit",
     "analysis",
     "box_label",
     "claim_a",
@@ -285,4 +292,6 @@ __all__ = [
     "strong_vs_training",
     "table1",
     "table1_markdown",
+    "window_frame",
+    "window_seeds",
 ]

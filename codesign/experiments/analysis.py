@@ -130,7 +130,9 @@ __all__ = [
     "table1_seeds",
     "time_to_target",
     "training_sigmas",
+    "window_frame",
     "window_means",
+    "window_seeds",
 ]
 
 log = logging.getLogger(__name__)
@@ -158,6 +160,7 @@ PERMUTATION_RESAMPLES = 100_000
 PERMUTATION_SEED = 0
 _SEED_RE = re.compile(r"^seed(\d+)$")
 _SIGMA_RE = re.compile(r"^sigma(\d+(?:\.\d+)?)\.json$")
+_WINDOW_RE = re.compile(r"^it(\d+)-(\d+)\.json$")
 _ROW_BY_NAME = {r.name: r for r in PAPER_ROWS}
 _STATS = ("mean", "std", "ci_low", "ci_high")
 # Every row optimised and tested at the top of the sweep (STRONG_ROWS and
@@ -272,6 +275,23 @@ def _sigma_files(
     Raises:
         ValueError: A seed's file at one σ_ε is in two of the trees.
     """
+    yield from _seed_dir_files(root, kind, envs, known, _SIGMA_RE)
+
+
+def _seed_dir_files(
+    root: Roots,
+    kind: str,
+    envs: Iterable[str] | None,
+    known: Sequence[str],
+    name: re.Pattern[str],
+) -> Iterator[tuple[str, str, int, Path]]:
+    """``(env, cell, seed, path)`` of every ``<tree>/<kind>/<env>/<cell>/seed<k>/
+    <file>`` whose file name matches ``name``, tree by tree; within one, cells in
+    :func:`_cells` order, then seeds, then file names.
+
+    Raises:
+        ValueError: A seed's file of one name is in two of the trees.
+    """
     where: dict[tuple[str, str, int, str], Path] = {}
     for tree in _roots(root):
         for env in _envs(tree, kind, envs):
@@ -281,8 +301,8 @@ def _sigma_files(
                     seed = _seed_of(seed_dir.name)
                     if seed is None:
                         continue
-                    for path in sorted(seed_dir.glob("sigma*.json")):
-                        if not _SIGMA_RE.match(path.name):
+                    for path in sorted(seed_dir.glob("*.json")):
+                        if not name.match(path.name):
                             continue
                         key = (env, cell, seed, path.name)
                         if key in where:
@@ -1993,6 +2013,79 @@ def _stress_point(
         n_designs=len(data.get("designs", [])),
         q_e5=float(data["q_e5"]) if done else math.nan,
     )
+
+
+def window_seeds(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    rows: Iterable[str] | None = None,
+) -> pd.DataFrame:
+    """Per run and window, the mean retested test success of d_i* over an iteration
+    window (the ``retest`` kind's ``--windows``;
+    :class:`~codesign.experiments.units.WindowRetestUnit`).
+
+    Args:
+        root: The results tree, or several read as one (:data:`Roots`).
+        envs: Environments (default: every one in the trees).
+        rows: Only these rows (default: all).
+
+    Returns:
+        Columns ``env``, ``row``, ``method``, ``seed``, ``start``, ``stop``,
+        ``window`` (``"<start>-<stop>"``), ``complete``, ``n`` (rollouts a
+        design), ``n_designs``, ``mean`` (retested; NaN while partial) and
+        ``mean_protocol`` (the same iterations' test successes from the run's 25
+        rollouts). :func:`window_frame` turns it into one column per window for
+        :func:`row_contrast`.
+
+    Raises:
+        ValueError: A run's window is in two of the trees.
+    """
+    keep = None if rows is None else set(rows)
+    known = [r.name for r in PAPER_ROWS]
+    out = []
+    for env, row, seed, path in _seed_dir_files(
+        root, "window", envs, known, _WINDOW_RE
+    ):
+        match = _WINDOW_RE.match(path.name)
+        data = _read_json(path)
+        if match is None or data is None or (keep is not None and row not in keep):
+            continue
+        spec = DESIGN_ROWS.get(row)
+        done = bool(data.get("complete"))
+        out.append(
+            dict(
+                env=env,
+                row=row,
+                method=spec.method if spec else "",
+                seed=seed,
+                start=int(match.group(1)),
+                stop=int(match.group(2)),
+                window=f"{match.group(1)}-{match.group(2)}",
+                complete=done,
+                n=data.get("unit", {}).get("n"),
+                n_designs=len(data.get("designs", [])),
+                mean=data.get("mean", math.nan) if done else math.nan,
+                mean_protocol=data.get("mean_protocol", math.nan),
+            )
+        )
+    cols = ["env", "row", "method", "seed", "start", "stop", "window", "complete"]
+    return pd.DataFrame(out, columns=[*cols, "n", "n_designs", "mean", "mean_protocol"])
+
+
+def window_frame(windows: pd.DataFrame, *, value: str = "mean") -> pd.DataFrame:
+    """:func:`window_seeds` as one row per run and one column per window (named
+    ``"<start>-<stop>"``), as :func:`row_contrast` takes it (``metric`` = a window's
+    name); a run is ``complete`` when all its windows are."""
+    keys = ["env", "row", "method", "seed"]
+    if windows.empty:
+        return pd.DataFrame(columns=[*keys, "complete"])
+    wide = windows.pivot_table(
+        index=keys, columns="window", values=value, aggfunc="first", dropna=False
+    )
+    wide.columns = [str(c) for c in wide.columns]
+    done = windows.groupby(keys)["complete"].all().rename("complete")
+    return wide.join(done).reset_index()
 
 
 def stress_seeds(

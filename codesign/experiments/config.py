@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -309,6 +309,20 @@ def _check_positive_int(name: str, value: Any) -> int:
     return value
 
 
+def _check_window(window: Any) -> tuple[int, int]:
+    """An iteration window ``(start, stop)``, ``0 <= start < stop``."""
+    try:
+        start, stop = window
+    except (TypeError, ValueError):
+        raise ValueError(f"a window is (start, stop), got {window!r}") from None
+    for v in (start, stop):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ValueError(f"a window's bounds are integers, got {window!r}")
+    if not 0 <= start < stop:
+        raise ValueError(f"a window needs 0 <= start < stop, got {window!r}")
+    return (start, stop)
+
+
 def _check_sigma_list(name: str, sigmas: Any) -> tuple[float, ...]:
     """A non-empty list of distinct (to 2 decimals: file names) finite σ_ε >= 0."""
     values = tuple(sigmas)
@@ -556,6 +570,10 @@ class DesignSettings:
             (the ``"stress"`` kind's tests use as many).
         stress_sigmas: σ_ε values (each ``>= 0``) of the ``"stress"`` kind's tests,
             per env id.
+        retest_windows: Iteration windows ``(start, stop)`` (as ``range``) whose
+            d_i* the ``"retest"`` kind also tests, with the retest's rollouts, one
+            :class:`~codesign.experiments.units.WindowRetestUnit` per run and
+            window; none by default.
     """
 
     iterations: dict[str, int] = field(default_factory=dict)
@@ -566,8 +584,13 @@ class DesignSettings:
     method_configs: dict[str, dict[str, Any]] = field(default_factory=dict)
     retest_rollouts: dict[str, int] = field(default_factory=dict)
     stress_sigmas: dict[str, tuple[float, ...]] = field(default_factory=dict)
+    retest_windows: tuple[tuple[int, int], ...] = ()
 
     def __post_init__(self) -> None:
+        windows = tuple(_check_window(w) for w in self.retest_windows)
+        if len(set(windows)) != len(windows):
+            raise ValueError(f"retest_windows repeats a window: {list(windows)}")
+        object.__setattr__(self, "retest_windows", windows)
         for name in ("iterations", "n_rollouts", "test_rollouts", "retest_rollouts"):
             mapping = dict(getattr(self, name))
             object.__setattr__(self, name, mapping)
@@ -787,6 +810,11 @@ class ExperimentConfig:
                 "stress_sigmas": {
                     k: list(v) for k, v in mine(self.design.stress_sigmas).items()
                 },
+                **(
+                    {"retest_windows": [list(w) for w in self.design.retest_windows]}
+                    if self.design.retest_windows
+                    else {}
+                ),
             },
             "landscape": {
                 "grid": mine(self.landscape.grid),
@@ -828,6 +856,7 @@ def experiment_config(
     stream: int | None = None,
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
+    windows: Sequence[tuple[int, int]] | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -857,6 +886,8 @@ def experiment_config(
             coordinate name a value (held there) or a ``(low, high)`` range; the
             grid spans it instead of the whole box, and its files are keyed by it
             (``-box-<label>``).
+        windows: ``retest`` only: iteration windows ``(start, stop)`` whose d_i* are
+            retested too (:attr:`DesignSettings.retest_windows`).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -939,6 +970,12 @@ def experiment_config(
         landscape = dataclasses.replace(
             landscape, box={e: _check_box("box", box) for e in env_ids}
         )
+    if windows is not None:
+        if kind != "retest":
+            raise ValueError(f"windows applies to kind retest, not {kind!r}")
+        if not windows:
+            raise ValueError("windows is empty; give at least one (start, stop)")
+        design = dataclasses.replace(design, retest_windows=tuple(windows))
     return ExperimentConfig(
         kind=kind,
         preset=preset,

@@ -45,6 +45,7 @@ from codesign.experiments.units import (
     TrainUnit,
     Unit,
     UnitConfigError,
+    WindowRetestUnit,
     landscape_box,
     train_key,
 )
@@ -253,6 +254,7 @@ def plan_experiment(
     stream: int | None = None,
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
+    windows: list[tuple[int, int]] | tuple[tuple[int, int], ...] | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -260,15 +262,17 @@ def plan_experiment(
         kind: ``"fig5"``, ``"fig6"``, ``"table1"``, ``"fig7"``, ``"retest"``,
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
-        preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box:
-            See :func:`~codesign.experiments.config.experiment_config`.
+        preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box,
+        windows: See :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
         The plan: fig5 has training units; fig6 adds a point per σ_ε on each trained
         policy; table1 (and fig7, its MTBO w < 1, β = 1 row) has optimiser runs on the
         ``rob1-pert1`` (w < 1) or ``rob0-pert1`` (w = 1) policy of the same seed;
         retest adds, after all of table1's units, one
-        :class:`~codesign.experiments.units.RetestUnit` per optimiser run; factorial
+        :class:`~codesign.experiments.units.RetestUnit` per optimiser run (and one
+        :class:`~codesign.experiments.units.WindowRetestUnit` per run and window of
+        ``windows``); factorial
         is retest's plan for its rows (by default
         :data:`~codesign.experiments.config.FACTORIAL_PLAN_ROWS`, whose off-paper
         rows optimise with the other policy); stress is the factorial's plan plus one
@@ -277,7 +281,18 @@ def plan_experiment(
         training unit and one :class:`~codesign.experiments.units.LandscapeUnit`.
     """
     if isinstance(kind, ExperimentConfig):
-        picked = (envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box)
+        picked = (
+            envs,
+            seeds,
+            variants,
+            rows,
+            sigmas,
+            rollouts,
+            stream,
+            grid,
+            box,
+            windows,
+        )
         if any(a is not None for a in picked):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
         config = kind
@@ -294,6 +309,7 @@ def plan_experiment(
             stream=stream,
             grid=grid,
             box=box,
+            windows=windows,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -371,28 +387,24 @@ def plan_experiment(
                         sigma=STRONG_SIGMAS[env_id] if row.strong else None,
                     )
                     units.append(run)
+                    # The retest's rollouts, shared by its windows and stress points.
+                    tested: dict[str, Any] = dict(
+                        env_id=env_id,
+                        row=row_name,
+                        seed=seed,
+                        n=d.retest_rollouts.get(env_id, 1),
+                        design_key=run.key,
+                        train_key=tkey,
+                    )
                     if config.kind in RETEST_KINDS:
-                        retests.append(
-                            RetestUnit(
-                                env_id=env_id,
-                                row=row_name,
-                                seed=seed,
-                                n=d.retest_rollouts[env_id],
-                                design_key=run.key,
-                                train_key=tkey,
-                            )
-                        )
+                        retests.append(RetestUnit(**tested))
+                        retests += [
+                            WindowRetestUnit(**tested, start=a, stop=b)
+                            for a, b in d.retest_windows
+                        ]
                     if config.kind == "stress":
                         stress += [
-                            StressUnit(
-                                env_id=env_id,
-                                row=row_name,
-                                seed=seed,
-                                n=d.retest_rollouts[env_id],
-                                design_key=run.key,
-                                train_key=tkey,
-                                sigma=sigma,
-                            )
+                            StressUnit(**tested, sigma=sigma)
                             for sigma in d.stress_sigmas[env_id]
                         ]
         units += retests + stress
@@ -540,6 +552,7 @@ def run_experiment(
     stream: int | None = None,
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
+    windows: list[tuple[int, int]] | tuple[tuple[int, int], ...] | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -552,8 +565,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box: Narrow
-            the preset's selections
+        envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box, windows:
+            Narrow the preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool), ``"inline"`` (this process, one
@@ -592,6 +605,7 @@ def run_experiment(
         stream=stream,
         grid=grid,
         box=box,
+        windows=windows,
     )
     config = plan.config
     root_path = Path(root).resolve()

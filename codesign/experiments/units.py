@@ -41,6 +41,7 @@ from codesign._io import (
 from codesign.experiments.config import (
     DESIGN_ROWS,
     LANDSCAPE_MAX_DESIGNS,
+    _check_window,
     short_name,
 )
 
@@ -58,6 +59,7 @@ __all__ = [
     "TrainUnit",
     "Unit",
     "UnitConfigError",
+    "WindowRetestUnit",
     "box_label",
     "git_revision",
     "landscape_box",
@@ -792,6 +794,63 @@ class RetestUnit(Unit):
             evaluator.close()
         write_json(self.path(root), record(True))
         return True
+
+
+@dataclass(frozen=True)
+class WindowRetestUnit(RetestUnit):
+    """The d_i* of one optimiser run over the iterations ``start`` to ``stop - 1``,
+    tested like a retest (the same ``n`` rollouts a design, evaluator seed, σ_ε and
+    action mode, so a design in both gets the same value):
+    ``window/<Env>/<row>/seed<k>/it<start>-<stop>.json``, holding the window's mean.
+
+    Table I reads two windows of a run, its first and last five iterations
+    (:class:`RetestUnit`); this reads any other at the retest's low noise. A partial
+    file resumes like a retest's.
+
+    Attributes:
+        start, stop: The window, as ``range(start, stop)`` (``0 <= start < stop``);
+            a run shorter than ``stop`` is read up to its end.
+        (the others: :class:`RetestUnit`'s)
+    """
+
+    start: int = field(kw_only=True)
+    stop: int = field(kw_only=True)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check_window((self.start, self.stop))
+
+    @property
+    def key(self) -> str:  # type: ignore[override]
+        """The unit's name: its path in the results tree, without the suffix."""
+        env = short_name(self.env_id)
+        return f"window/{env}/{self.row}/seed{self.seed}/it{self.start}-{self.stop}"
+
+    def describe(self) -> dict[str, Any]:
+        return {
+            **super().describe(),
+            "kind": "window",
+            "key": self.key,
+            "start": self.start,
+            "stop": self.stop,
+        }
+
+    def _ends(self, result: Any) -> list[tuple[int, list[float]]]:
+        """(iteration, d_i*) over the window (what the run has of it)."""
+        t = len(result.iterations)
+        return [
+            (i, [float(x) for x in result.iterations[i].best_design])
+            for i in range(self.start, min(self.stop, t))
+        ]
+
+    def _summary(self, its: list[dict[str, Any]]) -> dict[str, float]:
+        def mean(key: str) -> float:
+            return sum(r[key] for r in its) / len(its) if its else math.nan
+
+        return {
+            "mean": mean("test_success"),
+            "mean_protocol": mean("test_success_protocol"),
+        }
 
 
 STRESS_PROTOCOL = (

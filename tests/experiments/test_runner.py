@@ -29,6 +29,7 @@ from codesign.bo import OptimizationResult
 from codesign.cli import main
 from codesign.envs import env_class
 from codesign.experiments import analysis, run_experiment
+from codesign.experiments.config import experiment_config
 from codesign.experiments.units import (
     LANDSCAPE_SEED_OFFSET,
     LANDSCAPE_STREAM_STRIDE,
@@ -567,6 +568,58 @@ def test_retest_resumes_and_detects_a_recomputed_run(
     run["iterations"][-1]["best_design"] = [1.0]
     run_path.write_text(json.dumps(run))
     assert unit.state(root) == "partial"
+
+
+def test_a_window_retest_tests_its_iterations_with_the_retests_rollouts(
+    tree: dict, tmp_path: Path
+) -> None:
+    root = tmp_path / "copy"
+    shutil.copytree(tree["root"], root, ignore=shutil.ignore_patterns(".locks"))
+    rows = ("mtbo_wlt1_b1", "mtbo_w1_b1")
+    report = cli(
+        "retest", *SMOKE, "--rows", *rows, "--windows", "1:3", "4:9",
+        "--root", str(root), "--backend", "inline",
+    )  # fmt: skip
+    keys = [f"window/VPush/{r}/seed0/it{w}" for r in rows for w in ("1-3", "4-9")]
+    assert sorted(report["ran"]) == sorted(keys)  # the runs and retests were complete
+    data = json.loads((root / f"{keys[0]}.json").read_text())
+    result = OptimizationResult.load(root / "table1/VPush/mtbo_wlt1_b1/seed0.json")
+    assert data["unit"]["kind"] == "window" and data["unit"]["start"] == 1
+    its = data["iterations"]
+    assert [r["iteration"] for r in its] == [1, 2]
+    assert [r["design"] for r in its] == [
+        list(result.iterations[i].best_design) for i in (1, 2)
+    ]
+    assert data["mean"] == pytest.approx(sum(r["test_success"] for r in its) / 2)
+    # The same rollouts as the retest: a design in both has the same success.
+    retest = json.loads((root / "retest/VPush/mtbo_wlt1_b1/seed0.json").read_text())
+    tested = {tuple(d["design"]): d["test_success"] for d in retest["designs"]}
+    assert all(r["test_success"] == tested[tuple(r["design"])] for r in its)
+    # 4:9 of a 6-iteration run is read up to its end.
+    late = json.loads((root / f"{keys[1]}.json").read_text())
+    assert [r["iteration"] for r in late["iterations"]] == [4, 5]
+    assert cli(
+        "retest", *SMOKE, "--rows", *rows, "--windows", "1:3", "4:9",
+        "--root", str(root), "--backend", "inline",
+    )["ran"] == []  # fmt: skip
+    frame = analysis.window_seeds(root, envs=["VPush"])
+    assert len(frame) == 4 and frame["complete"].all() and set(frame["n"]) == {4}
+    wide = analysis.window_frame(frame)
+    assert {"1-3", "4-9", "complete"} <= set(wide.columns) and len(wide) == 2
+    c = analysis.row_contrast(wide, "mtbo_wlt1_b1", "mtbo_w1_b1", metric="1-3")
+    by_row = frame.set_index(["row", "window"])["mean"]
+    want = by_row["mtbo_wlt1_b1", "1-3"] - by_row["mtbo_w1_b1", "1-3"]
+    assert c["diff"] == pytest.approx(want) and c["n"] == 1
+    with pytest.raises(ValueError, match="windows applies to kind retest"):
+        experiment_config("table1", "smoke", windows=[(1, 3)])
+    with pytest.raises(ValueError, match="0 <= start < stop"):
+        experiment_config("retest", "smoke", windows=[(3, 1)])
+    bad = subprocess.run(
+        [sys.executable, "-m", "codesign.cli", "experiment", "retest", *SMOKE,
+         "--windows", "5", "--dry-run"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert bad.returncode != 0 and "write START:STOP" in bad.stderr
 
 
 def test_killed_run_resumes_to_the_same_results(tree: dict, tmp_path: Path) -> None:
