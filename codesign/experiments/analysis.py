@@ -2047,9 +2047,11 @@ def window_seeds(
     for env, row, seed, path in _seed_dir_files(
         root, "window", envs, known, _WINDOW_RE
     ):
+        if keep is not None and row not in keep:
+            continue  # before reading the file
         match = _WINDOW_RE.match(path.name)
         data = _read_json(path)
-        if match is None or data is None or (keep is not None and row not in keep):
+        if match is None or data is None:
             continue
         spec = DESIGN_ROWS.get(row)
         done = bool(data.get("complete"))
