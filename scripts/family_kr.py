@@ -44,52 +44,46 @@ PAIRS = {
 EARLY = "5-15"
 
 
-def per_run(roots: list[Path], env: str, rows: list[str]) -> pd.DataFrame:
-    """One row per run: ``early`` (the window's retested mean), ``early_protocol``
-    (its 25-rollout mean), ``end`` (the retested Q_e5), ``end_protocol``."""
+def per_run(roots: list[Path], env: str, rows: list[str]) -> dict[str, pd.DataFrame]:
+    """One row per run, on the retest's rollouts (``"retest"``) and on the
+    protocol's 25 (``"protocol"``): the window's mean (column ``EARLY``) and Q_e5
+    (``q_e5``, iterations 45-49)."""
     win = analysis.window_seeds(roots, envs=[env], rows=rows)
     win = win[win["window"] == EARLY]
     ret = analysis.retest_seeds(roots, envs=[env])
     ret = ret[ret["row"].isin(rows)]
-    keys = ["env", "row", "seed"]
-    frame = win[[*keys, "method", "complete", "mean", "mean_protocol"]].rename(
-        columns={"mean": "early", "mean_protocol": "early_protocol"}
-    )
-    end = ret[[*keys, "complete", "q_e5", "q_e5_protocol"]].rename(
-        columns={
-            "complete": "end_complete",
-            "q_e5": "end",
-            "q_e5_protocol": "end_protocol",
-        }
-    )
-    frame = frame.merge(end, on=keys, how="inner")
-    frame["complete"] = frame["complete"].astype(bool) & frame["end_complete"].astype(
-        bool
-    )
-    return frame.drop(columns="end_complete")
+    return {
+        "retest": analysis.window_frame(win, retest=ret),
+        "protocol": analysis.window_frame(win, value="mean_protocol", retest=ret),
+    }
 
 
-def contrasts(frame: pd.DataFrame, env: str, pairs: dict, seeds: list[int]) -> dict:
-    def eff(plus, minus, metric):
+def contrasts(
+    frames: dict[str, pd.DataFrame], env: str, pairs: dict, seeds: list[int]
+) -> dict:
+    def eff(plus, minus, metric, test="retest"):
         return analysis.row_contrast(
-            frame, plus, minus, env=env, metric=metric, seeds=seeds
+            frames[test], plus, minus, env=env, metric=metric, seeds=seeds
         )
 
     bo_plus = [pairs[m][0] for m in ("mtbo", "bo")]
     bo_minus = [pairs[m][1] for m in ("mtbo", "bo")]
+    windows = {"early": EARLY, "end": "q_e5"}
     out = {}
-    bo = {w: eff(bo_plus, bo_minus, w) for w in ("early", "end")}
+    bo = {w: eff(bo_plus, bo_minus, c) for w, c in windows.items()}
     out["KR1: MTBO/BO objective effect, iterations 5-14 (400 rollouts)"] = bo["early"]
     out["KR2: KR1 minus the same at iterations 45-49"] = analysis.contrast_difference(
         bo["early"], bo["end"]
     )
     out["MTBO/BO objective effect, iterations 45-49"] = bo["end"]
-    for w in ("early_protocol", "end_protocol"):
-        out[f"MTBO/BO objective effect, {w} (25 rollouts)"] = eff(bo_plus, bo_minus, w)
+    for w, c in windows.items():
+        out[f"MTBO/BO objective effect, {w}_protocol (25 rollouts)"] = eff(
+            bo_plus, bo_minus, c, "protocol"
+        )
     for m, (plus, minus) in pairs.items():
-        for w in ("early", "end"):
-            out[f"{m.upper()} objective effect, {w}"] = eff(plus, minus, w)
-    ga = {w: eff(*pairs["ga"], w) for w in ("early", "end")}
+        for w, c in windows.items():
+            out[f"{m.upper()} objective effect, {w}"] = eff(plus, minus, c)
+    ga = {w: eff(*pairs["ga"], c) for w, c in windows.items()}
     out["GA early minus end"] = analysis.contrast_difference(ga["early"], ga["end"])
     out["GA early minus MTBO/BO early"] = analysis.contrast_difference(
         ga["early"], bo["early"]
@@ -108,13 +102,13 @@ def main() -> int:
     else:
         roots, env, pairs, seeds = ROOTS, ENV, PAIRS, SEEDS
     rows = [r for pair in pairs.values() for r in pair]
-    frame = per_run(roots, env, rows)
-    done = frame[frame["complete"]]
-    want = len(rows) * (len(seeds) if seeds else frame["seed"].nunique())
+    frames = per_run(roots, env, rows)
+    done = frames["retest"][frames["retest"]["complete"]]
+    want = len(rows) * (len(seeds) if seeds else frames["retest"]["seed"].nunique())
     print(f"{len(done)} of {want} runs have both windows complete")
     if len(done) < want:
         return 1
-    tests = contrasts(frame, env, pairs, seeds or sorted(done["seed"].unique()))
+    tests = contrasts(frames, env, pairs, seeds or sorted(done["seed"].unique()))
     keep = ("n", "diff", "diff_std", "ci_low", "ci_high", "t", "p")
     out = {
         "tests": {k: {f: v.get(f) for f in keep} for k, v in tests.items()},

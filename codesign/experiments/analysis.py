@@ -2075,19 +2075,55 @@ def window_seeds(
     return pd.DataFrame(out, columns=[*cols, "n", "n_designs", "mean", "mean_protocol"])
 
 
-def window_frame(windows: pd.DataFrame, *, value: str = "mean") -> pd.DataFrame:
+def window_frame(
+    windows: pd.DataFrame,
+    *,
+    value: str = "mean",
+    retest: pd.DataFrame | None = None,
+) -> pd.DataFrame:
     """:func:`window_seeds` as one row per run and one column per window (named
     ``"<start>-<stop>"``), as :func:`row_contrast` takes it (``metric`` = a window's
-    name); a run is ``complete`` when all its windows are."""
+    name); a run is ``complete`` when all its windows are.
+
+    Args:
+        windows: A :func:`window_seeds` frame.
+        value: ``"mean"`` (the retest's rollouts, default) or ``"mean_protocol"``
+            (the run's own 25).
+        retest: A :func:`retest_seeds` frame to join, for the runs' ``q_s5`` and
+            ``q_e5`` beside their windows: retested with ``value="mean"``, the
+            protocol's (``q_s5_protocol``, ``q_e5_protocol``) with
+            ``"mean_protocol"``. A run is then ``complete`` when its retest is too;
+            a run without one is left out.
+
+    Raises:
+        ValueError: On another ``value``.
+    """
+    if value not in ("mean", "mean_protocol"):
+        raise ValueError(f"value is 'mean' or 'mean_protocol', not {value!r}")
     keys = ["env", "row", "method", "seed"]
     if windows.empty:
-        return pd.DataFrame(columns=[*keys, "complete"])
-    wide = windows.pivot_table(
-        index=keys, columns="window", values=value, aggfunc="first", dropna=False
+        wide = pd.DataFrame(columns=[*keys, "complete"])
+    else:
+        # unstack, not pivot_table: pivot_table(dropna=False) would make every
+        # combination of the keys' values, a row's run under every method.
+        wide = windows.set_index([*keys, "window"])[value].unstack("window")
+        wide.columns = [str(c) for c in wide.columns]
+        done = windows.groupby(keys)["complete"].all().rename("complete")
+        wide = wide.join(done).reset_index()
+    if retest is None:
+        return wide
+    suffix = "" if value == "mean" else "_protocol"
+    ends = retest[["env", "row", "seed", "complete", f"q_s5{suffix}", f"q_e5{suffix}"]]
+    ends = ends.rename(
+        columns={
+            "complete": "retest_complete",
+            f"q_s5{suffix}": "q_s5",
+            f"q_e5{suffix}": "q_e5",
+        }
     )
-    wide.columns = [str(c) for c in wide.columns]
-    done = windows.groupby(keys)["complete"].all().rename("complete")
-    return wide.join(done).reset_index()
+    out = wide.merge(ends, on=["env", "row", "seed"], how="inner")
+    out["complete"] = out["complete"].astype(bool) & out["retest_complete"].astype(bool)
+    return out.drop(columns="retest_complete")
 
 
 def stress_seeds(

@@ -261,8 +261,9 @@ def optimize_design(
                 rollouts=record.rollouts_total,
                 rho=f"{best:.3f}" if best is not None and math.isfinite(best) else "-",
                 test=f"{record.test_success:.2f}",
+                refresh=False,
             )
-            bar.refresh()
+            bar.refresh()  # once an iteration (set_postfix would refresh too)
 
     if config is None and method == "mtbo":
         # Task-specific exploration weights (the paper's λ_h): the count rule explores

@@ -421,11 +421,12 @@ def _train(
                 value = row[key]
                 if isinstance(value, int | float) and math.isfinite(value):
                     tb.add_scalar(key, value, frames)
-            bar.update(data.numel())
             bar.set_postfix(
                 success=f"{row['success_rate_100']:.2f}",
                 ret=f"{row['episode_return']:.2f}",
+                refresh=False,
             )
+            bar.update(data.numel())  # draws the bar with the new postfix, once
             if batch % config.checkpoint_every == 0 or batch == n_batches:
                 checkpoint(batch, frames, wall)
             t_prev = time.perf_counter()

@@ -1282,3 +1282,55 @@ def test_iteration_windows_and_their_contrast_by_hand(tree: Path) -> None:
         analysis.window_means(both, {"seed": (0, 5)})
     with pytest.raises(ValueError, match="not a column"):
         analysis.row_contrast(means, "mtbo_wlt1_b1", "mtbo_w1_b1", metric="late")
+
+
+def test_window_frame_is_one_row_a_run_and_joins_the_retest_by_hand() -> None:
+    def win(row, method, seed, window, mean, proto, done=True):
+        start, stop = (int(x) for x in window.split("-"))
+        return dict(
+            env="Catch", row=row, method=method, seed=seed, start=start, stop=stop,
+            window=window, complete=done, n=400, n_designs=3,
+            mean=mean if done else math.nan, mean_protocol=proto,
+        )  # fmt: skip
+
+    windows = pd.DataFrame(
+        [
+            win("mtbo_wlt1_b1", "mtbo", 0, "5-15", 0.90, 0.88),
+            win("mtbo_wlt1_b1", "mtbo", 0, "15-25", 0.92, 0.96),
+            win("ga_w1_b1", "ga", 0, "5-15", 0.80, 0.84),
+            win("ga_w1_b1", "ga", 0, "15-25", 0.85, 0.80, done=False),
+            win("ga_w1_b1", "ga", 1, "5-15", 0.70, 0.72),
+        ]
+    )
+    wide = analysis.window_frame(windows)
+    # Two rows of two methods: three runs, not every row under every method.
+    assert len(wide) == 3
+    got = wide.set_index(["row", "seed"])
+    assert got.loc[("mtbo_wlt1_b1", 0), "5-15"] == 0.90
+    assert got.loc[("mtbo_wlt1_b1", 0), "method"] == "mtbo"
+    assert bool(got.loc[("mtbo_wlt1_b1", 0), "complete"])
+    assert not bool(got.loc[("ga_w1_b1", 0), "complete"])  # a partial window
+    assert math.isnan(got.loc[("ga_w1_b1", 1), "15-25"])  # a window it lacks
+    proto = analysis.window_frame(windows, value="mean_protocol")
+    assert proto.set_index(["row", "seed"]).loc[("ga_w1_b1", 0), "15-25"] == 0.80
+    retest = pd.DataFrame(
+        [
+            dict(env="Catch", row="mtbo_wlt1_b1", seed=0, complete=True, q_s5=0.7,
+                 q_e5=0.95, q_s5_protocol=0.68, q_e5_protocol=1.0),
+            dict(env="Catch", row="ga_w1_b1", seed=1, complete=False, q_s5=math.nan,
+                 q_e5=math.nan, q_s5_protocol=0.6, q_e5_protocol=0.76),
+        ]
+    )  # fmt: skip
+    joined = analysis.window_frame(windows, retest=retest).set_index(["row", "seed"])
+    # ga_w1_b1 seed 0 has no retest: left out; seed 1's retest is partial.
+    assert sorted(joined.index) == [("ga_w1_b1", 1), ("mtbo_wlt1_b1", 0)]
+    assert joined.loc[("mtbo_wlt1_b1", 0), "q_e5"] == 0.95
+    assert bool(joined.loc[("mtbo_wlt1_b1", 0), "complete"])
+    assert not bool(joined.loc[("ga_w1_b1", 1), "complete"])
+    both = analysis.window_frame(windows, value="mean_protocol", retest=retest)
+    both = both.set_index(["row", "seed"])
+    assert both.loc[("mtbo_wlt1_b1", 0), "q_e5"] == 1.0
+    assert both.loc[("ga_w1_b1", 1), "q_s5"] == 0.6
+    assert both.loc[("mtbo_wlt1_b1", 0), "5-15"] == 0.88
+    with pytest.raises(ValueError, match="mean_protocol"):
+        analysis.window_frame(windows, value="q_e5")
