@@ -46,7 +46,7 @@ def resolve_env_id(name: str, *, registered: bool = True) -> str:
         SystemExit: with the list of known environments, for an unknown name, or
             with the reason a registered id cannot be used.
     """
-    from codesign.envs import ENV_IDS, env_class
+    from codesign.envs import ENV_IDS, env_class, own_env_id
 
     if name in ENV_IDS:
         return name
@@ -59,13 +59,10 @@ def resolve_env_id(name: str, *, registered: bool = True) -> str:
             except (ImportError, ValueError) as exc:
                 raise SystemExit(f"environment {name!r}: {exc}") from None
             return name
-    by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
-    key = name.split("/")[-1].split("-v")[0].lower()
-    # Another namespace is another env, even if its name is one of ours.
-    ours = "/" not in name or name.split("/")[0].lower() == "codesign"
-    if key in by_short and ours:
-        return by_short[key]
-    if registered and not ours:
+    ours = own_env_id(name)  # another namespace is another env, even with our name
+    if ours is not None:
+        return ours
+    if registered and "/" in name and name.split("/")[0].lower() != "codesign":
         raise SystemExit(
             f"no environment is registered as {name!r}; import the module that "
             f"registers it first, or pass 'module:{name}' to import it"

@@ -19,6 +19,7 @@ __all__ = [
     "ContractError",
     "check_contract",
     "env_class",
+    "own_env_id",
     "registered_envs",
     "same_env",
 ]
@@ -37,6 +38,22 @@ ENV_IDS: tuple[str, ...] = tuple(env_id for env_id, _, _ in _REGISTRY)
 for _env_id, _entry_point, _max_steps in _REGISTRY:
     if _env_id not in registry:
         register(id=_env_id, entry_point=_entry_point, max_episode_steps=_max_steps)
+
+
+def own_env_id(name: str) -> str | None:
+    """The full id of one of codesign's own envs named ``name``, else ``None``.
+
+    ``"VPush"``, ``"vpush"``, ``"VPush-v0"`` and ``"codesign/VPush-v0"`` all give
+    ``"codesign/VPush-v0"``; a name in another namespace (``"my/VPush-v0"``) is
+    another env and gives ``None``, as does ``"module:..."``.
+    """
+    if name in ENV_IDS:
+        return name
+    if ":" in name or ("/" in name and name.split("/")[0].lower() != "codesign"):
+        return None
+    key = name.split("/")[-1].split("-v")[0].lower()
+    by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
+    return by_short.get(key)
 
 
 def same_env(a: str, b: str) -> bool:

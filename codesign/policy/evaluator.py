@@ -51,7 +51,7 @@ import gymnasium as gym
 import numpy as np
 
 # Importing codesign.envs registers the envs.
-from codesign.envs import env_class, same_env
+from codesign.envs import env_class, own_env_id, same_env
 from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
 from codesign.spaces import DesignLike, TaskLike
@@ -150,7 +150,8 @@ class PolicyEvaluator:
 
     Args:
         policy: A :class:`UniversalPolicy`, or a checkpoint path.
-        env_id: The environment; defaults to the policy's. A policy for another env is
+        env_id: The environment, a full id or one of codesign's short names
+            (``"Catch"``); defaults to the policy's. A policy for another env is
             refused.
         n_rollouts: N, rollouts per evaluated pair (>= 1).
         w: Weight of the success rate in S_w, in [0, 1].
@@ -185,6 +186,8 @@ class PolicyEvaluator:
         robustness: bool = True,
         n_workers: int = 1,
     ) -> None:
+        if env_id is not None:
+            env_id = own_env_id(env_id) or env_id  # "Catch" as the CLI takes it
         if not isinstance(policy, UniversalPolicy):
             policy = UniversalPolicy.load(policy, env_id=env_id)
         self.env_id = env_id or policy.env_id

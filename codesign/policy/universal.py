@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from codesign.envs import ENV_IDS, same_env
+from codesign.envs import ENV_IDS, own_env_id, same_env
 from codesign.policy.checkpoint import CheckpointError, load_checkpoint
 from codesign.policy.config import PPOConfig
 from codesign.policy.networks import GaussianHead
@@ -80,27 +80,30 @@ class UniversalPolicy:
 
     @classmethod
     def pretrained(cls, env_id: str) -> UniversalPolicy:
-        """The policy shipped with codesign for ``env_id``.
+        """The policy shipped with codesign for ``env_id``: one of codesign's own
+        envs, by its full id or its short name (``"VPush"``, ``"vpush"``, as the CLI
+        takes it; :func:`~codesign.envs.own_env_id`).
 
         Raises:
             FileNotFoundError: if no policy is shipped for that env (train one with
                 ``codesign train``).
         """
-        if not any(same_env(env_id, ours) for ours in ENV_IDS):
+        ours = own_env_id(env_id.rpartition(":")[2])
+        if ours is None:
             raise FileNotFoundError(
                 f"no shipped policy for {env_id!r}: codesign ships policies for its "
                 f"own envs only ({', '.join(ENV_IDS)}); train one with "
                 f"`codesign train {env_id}` and pass its policy.pt (policy=... in "
                 "Python, --policy to `codesign optimize`)"
             )
-        path = pretrained_path(env_id)
+        path = pretrained_path(ours)
         if not path.is_file():
             raise FileNotFoundError(
                 f"no shipped policy for {env_id!r} (looked for {path}); train one with "
                 f"`codesign train {env_id}` and pass its policy.pt (policy=... in "
                 "Python, --policy to `codesign optimize`)"
             )
-        return cls.load(path, env_id=env_id)
+        return cls.load(path, env_id=ours)
 
     def check_env(self, env: Any) -> None:
         """Raise ``ValueError`` unless ``env`` (unwrapped) fits this policy."""

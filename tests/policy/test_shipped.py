@@ -8,9 +8,10 @@ from importlib import resources
 from pathlib import Path
 
 import pytest
+import torch
 
-from codesign.envs import ENV_IDS
-from codesign.policy import UniversalPolicy
+from codesign.envs import ENV_IDS, own_env_id
+from codesign.policy import PolicyEvaluator, UniversalPolicy
 from codesign.policy.model_card import random_pair_success
 from codesign.policy.universal import pretrained_path
 
@@ -60,3 +61,25 @@ def test_an_env_of_another_namespace_gets_no_shipped_policy() -> None:
     with pytest.raises(FileNotFoundError, match=r"'my/VPush-v0'.*own envs only"):
         UniversalPolicy.pretrained("my/VPush-v0")
     assert UniversalPolicy.pretrained("codesign.envs:codesign/VPush-v0").env_id
+    with pytest.raises(FileNotFoundError, match="own envs only"):
+        UniversalPolicy.pretrained("my_envs:my/VPush-v0")
+
+
+def test_a_shipped_policy_is_found_by_the_short_name_the_cli_takes() -> None:
+    full = UniversalPolicy.pretrained("codesign/VPush-v0")
+    for name in ("VPush", "vpush", "VPush-v0"):
+        policy = UniversalPolicy.pretrained(name)
+        assert policy.env_id == "codesign/VPush-v0"
+        assert all(
+            torch.equal(a, b)
+            for a, b in zip(policy.head.state_dict().values(),
+                            full.head.state_dict().values(), strict=True)
+        )  # fmt: skip
+    assert own_env_id("catch") == "codesign/Catch-v0"
+    assert own_env_id("codesign/PandaUPush-v0") == "codesign/PandaUPush-v0"
+    assert own_env_id("my/Catch-v0") is None and own_env_id("Reach") is None
+    with pytest.raises(FileNotFoundError, match="own envs only"):
+        UniversalPolicy.pretrained("Reach")
+    ev = PolicyEvaluator(UniversalPolicy.pretrained("VPush"), "vpush", n_rollouts=1)
+    assert ev.env_id == "codesign/VPush-v0"
+    ev.close()
