@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/codesign optimize VPush --method mtbo --budget 30 --out out/demo
+	$(BIN)/codesign optimize VPush --method mtbo --budget 30 --out out/demo --resume
 
 scripted: $(STAMP)
 	$(BIN)/codesign demo --out out/scripted

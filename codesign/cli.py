@@ -157,7 +157,19 @@ def _cmd_train(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     command = "codesign " + " ".join(shlex.quote(a) for a in sys.argv[1:])
     (out / "command.txt").write_text(command + "\n")
-    result = train(config, out, resume=args.resume, progress=not args.quiet)
+    try:
+        result = train(config, out, resume=args.resume, progress=not args.quiet)
+    except KeyboardInterrupt:
+        ckpt = out / "checkpoint.pt"
+        if ckpt.exists():
+            print(
+                f"\ninterrupted: {ckpt} holds the last checkpoint (one every "
+                f"{config.checkpoint_every} batches); rerun with --resume to continue",
+                file=sys.stderr,
+            )
+        else:
+            print("\ninterrupted before the first checkpoint", file=sys.stderr)
+        return 130
     print(
         json.dumps(
             {
@@ -287,27 +299,58 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 # -- optimize --------------------------------------------------------------------
+def _saved_run(path: Path) -> str:
+    """What a saved optimiser run holds, for a message."""
+    from codesign.bo.result import OptimizationResult
+
+    try:
+        run = OptimizationResult.load(path)
+    except (ValueError, KeyError, TypeError, OSError):
+        return "a file that is not an optimiser run"
+    state = "complete" if len(run.iterations) >= run.budget else "partial"
+    return f"a {state} run ({len(run.iterations)} of {run.budget} iterations)"
+
+
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from codesign.experiments.design import optimize_design
 
     env_id = resolve_env_id(args.env)
     out = Path(args.out or f"runs/optimize/{env_id.split('/')[-1]}")
-    result = optimize_design(
-        env_id,
-        args.method,
-        policy=args.policy,
-        budget=args.budget,
-        w=args.w,
-        beta=args.beta,
-        sigma=args.sigma,
-        seed=args.seed,
-        n_rollouts=args.n_rollouts,
-        test_rollouts=args.test_rollouts,
-        out_dir=out,
-        resume=args.resume,
-        progress=not args.quiet,
-        n_workers=args.workers,
-    )
+    saved = out / f"{args.method}-seed{args.seed}.json"
+    if args.resume and args.overwrite:
+        raise ValueError("--resume and --overwrite exclude each other")
+    if saved.exists() and not (args.resume or args.overwrite):
+        raise ValueError(
+            f"{saved} already holds {_saved_run(saved)}; pass --resume to continue "
+            "it (a complete run is only reloaded), or --overwrite to start again"
+        )
+    try:
+        result = optimize_design(
+            env_id,
+            args.method,
+            policy=args.policy,
+            budget=args.budget,
+            w=args.w,
+            beta=args.beta,
+            sigma=args.sigma,
+            seed=args.seed,
+            n_rollouts=args.n_rollouts,
+            test_rollouts=args.test_rollouts,
+            out_dir=out,
+            resume=args.resume,
+            progress=not args.quiet,
+            n_workers=args.workers,
+        )
+    except KeyboardInterrupt:
+        if saved.exists():
+            print(
+                f"\ninterrupted: {saved} holds {_saved_run(saved)}; rerun with "
+                "--resume to continue",
+                file=sys.stderr,
+            )
+        else:
+            print("\ninterrupted before the first iteration was saved", file=sys.stderr)
+        return 130
     last = result.iterations[-1]
     names = result.problem["design_space"]["parameters"]
     summary = {
@@ -619,6 +662,13 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         print(json.dumps(exc.report.to_dict(), indent=2))
         print(f"error: {exc}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print(
+            f"\ninterrupted: the complete units under {args.root} are kept, and a "
+            "partial one resumes where it stopped; rerun the same command to go on",
+            file=sys.stderr,
+        )
+        return 130
     print(json.dumps(report.to_dict(), indent=2))
     return 0
 
@@ -779,7 +829,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--n-rollouts", type=int, help="rollouts per evaluated pair")
     p.add_argument("--test-rollouts", type=int, help="rollouts per test of d_i*")
     p.add_argument("--out", help="output folder (default runs/optimize/<Env>)")
-    p.add_argument("--resume", action="store_true", help="continue a saved run")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the run saved in --out (a complete one is only reloaded)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start again over a run saved in --out (without --resume or this, a "
+        "saved run is refused)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--workers",

@@ -225,3 +225,85 @@ def test_info_against_a_record_says_whether_it_ran_on_these_kernels(
     assert unknown.returncode == 1 and "records no platform" in unknown.stdout
     missing = run("info", "--against", str(tmp_path / "none.json"))
     assert missing.returncode != 0 and "no file" in missing.stderr
+
+
+def test_optimize_refuses_a_saved_run_unless_told_and_says_so_on_ctrl_c(
+    tmp_path: Path,
+) -> None:
+    import signal
+    import time
+
+    args = ("optimize", "VPush", "--out", str(tmp_path), "--quiet")
+    small = (*args, "--budget", "2", "--n-rollouts", "2", "--test-rollouts", "2")
+    first = run(*small)
+    assert first.returncode == 0, first.stderr[-2000:]
+    summary = json.loads(first.stdout[first.stdout.index("{") :])
+    again = run(*small)
+    assert again.returncode == 2
+    assert "a complete run (2 of 2 iterations)" in again.stderr
+    assert "--resume" in again.stderr and "--overwrite" in again.stderr
+    reloaded = run(*small, "--resume")  # a complete run is only reloaded
+    assert reloaded.returncode == 0
+    assert json.loads(reloaded.stdout[reloaded.stdout.index("{") :]) == summary
+    assert run(*small, "--overwrite").returncode == 0
+    both = run(*small, "--resume", "--overwrite")
+    assert both.returncode == 2 and "exclude each other" in both.stderr
+    # Ctrl-C after the first iterations are saved: no traceback, what was kept, how
+    # to go on.
+    saved = tmp_path / "mtbo-seed0.json"
+    saved.unlink()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "codesign.cli", *args, "--budget", "200"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONWARNINGS="ignore"),
+    )
+    deadline = time.monotonic() + 300
+    while not saved.exists() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert saved.exists()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err
+    assert "holds a partial run (" in err and "of 200 iterations)" in err
+    assert "rerun with --resume" in err
+
+
+def test_experiment_and_train_say_how_to_go_on_after_ctrl_c(tmp_path: Path) -> None:
+    import signal
+    import time
+
+    def interrupt(args: tuple[str, ...], ready: Path) -> str:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "codesign.cli", *args],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=dict(os.environ, PYTHONWARNINGS="ignore"),
+        )
+        deadline = time.monotonic() + 300
+        while not ready.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert ready.exists()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, err[-2000:]
+        assert "Traceback" not in err
+        return err
+
+    root = tmp_path / "results"
+    err = interrupt(
+        ("experiment", "fig5", "--preset", "smoke", "--root", str(root),
+         "--backend", "inline", "--quiet"),
+        root / "fig5" / "VPush",
+    )  # fmt: skip
+    assert "rerun the same command to go on" in err
+    out = tmp_path / "train"
+    err = interrupt(
+        ("train", "VPush", "--out", str(out), "--steps", "2000000", "--quiet",
+         "--checkpoint-every", "1"),
+        out / "checkpoint.pt",
+    )  # fmt: skip
+    assert "holds the last checkpoint" in err and "--resume" in err

@@ -203,13 +203,22 @@ def train(
         )
     prev_threads = torch.get_num_threads()
     torch.set_num_threads(config.torch_threads)
+    # TorchRL logs its storage's allocation at INFO to stdout, which would mix into
+    # a caller's output (the CLI prints JSON there): at TorchRL's own level (INFO) it
+    # is raised to WARNING for the training; a level the user set is left alone.
+    torchrl_log = logging.getLogger("torchrl")
+    prev_level = torchrl_log.level
+    if prev_level in (logging.NOTSET, logging.INFO):
+        torchrl_log.setLevel(logging.WARNING)
     try:
         # The training seeds torch's global generator from config.seed; the caller's
-        # generator state is restored afterwards, as the thread count is.
+        # generator state is restored afterwards, as the thread count and the
+        # logger's level are.
         with torch.random.fork_rng(devices=[]):
             return _train(config, out, ckpt_path, log_path, saved, progress)
     finally:
         torch.set_num_threads(prev_threads)
+        torchrl_log.setLevel(prev_level)
 
 
 def _train(

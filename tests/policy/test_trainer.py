@@ -14,7 +14,13 @@ from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from codesign.policy import CheckpointError, UniversalPolicy, load_checkpoint, train
+from codesign.policy import (
+    CheckpointError,
+    UniversalPolicy,
+    load_checkpoint,
+    preset,
+    train,
+)
 from codesign.policy.checkpoint import save_checkpoint
 from codesign.policy.networks import GaussianHead, make_actor, make_critic
 
@@ -298,3 +304,33 @@ def test_resuming_on_other_kernels_warns(
     with caplog.at_level("WARNING", logger="codesign.policy.trainer"):  # same machine
         train(more, out, resume=True, progress=False)
     assert "other numerical kernels" not in caplog.text
+
+
+def test_training_keeps_torchrl_info_out_of_stdout_and_restores_its_level(
+    tmp_path: Path,
+) -> None:
+    import logging
+
+    class Records(logging.Handler):
+        def __init__(self) -> None:
+            super().__init__(logging.NOTSET)
+            self.seen: list[logging.LogRecord] = []
+
+        def emit(self, record: logging.LogRecord) -> None:
+            self.seen.append(record)
+
+    log = logging.getLogger("torchrl")
+    before, records = log.level, Records()
+    log.addHandler(records)  # torchrl's own handler writes to stdout
+    try:
+        config = preset("codesign/VPush-v0", "smoke", torch_threads=1)
+        train(config, tmp_path / "a", progress=False)
+        assert not [r for r in records.seen if r.levelno < logging.WARNING]
+        assert log.level == before
+        log.setLevel(logging.DEBUG)  # a level the user chose is left alone
+        train(config, tmp_path / "b", progress=False)
+        assert log.level == logging.DEBUG
+        assert any("Storage" in r.getMessage() for r in records.seen)
+    finally:
+        log.removeHandler(records)
+        log.setLevel(before)
