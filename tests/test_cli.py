@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -23,6 +25,31 @@ def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]
         env=env,
         timeout=600,
     )
+
+
+def interrupt(args: tuple[str, ...], ready: Path) -> str:
+    """Run the CLI, press Ctrl-C once ``ready`` exists; exit 130, no traceback."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "codesign.cli", *args],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONWARNINGS="ignore"),
+    )
+    try:
+        deadline = time.monotonic() + 300
+        while not ready.exists() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert ready.exists()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 130, err[-2000:]
+    assert "Traceback" not in err
+    return err
 
 
 def test_resolve_env_id() -> None:
@@ -230,9 +257,6 @@ def test_info_against_a_record_says_whether_it_ran_on_these_kernels(
 def test_optimize_refuses_a_saved_run_unless_told_and_says_so_on_ctrl_c(
     tmp_path: Path,
 ) -> None:
-    import signal
-    import time
-
     args = ("optimize", "VPush", "--out", str(tmp_path), "--quiet")
     small = (*args, "--budget", "2", "--n-rollouts", "2", "--test-rollouts", "2")
     first = run(*small)
@@ -252,47 +276,12 @@ def test_optimize_refuses_a_saved_run_unless_told_and_says_so_on_ctrl_c(
     # to go on.
     saved = tmp_path / "mtbo-seed0.json"
     saved.unlink()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "codesign.cli", *args, "--budget", "200"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=dict(os.environ, PYTHONWARNINGS="ignore"),
-    )
-    deadline = time.monotonic() + 300
-    while not saved.exists() and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert saved.exists()
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err[-2000:]
-    assert "Traceback" not in err
+    err = interrupt((*args, "--budget", "200"), saved)
     assert "holds a partial run (" in err and "of 200 iterations)" in err
     assert "rerun with --resume" in err
 
 
 def test_experiment_and_train_say_how_to_go_on_after_ctrl_c(tmp_path: Path) -> None:
-    import signal
-    import time
-
-    def interrupt(args: tuple[str, ...], ready: Path) -> str:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "codesign.cli", *args],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-            env=dict(os.environ, PYTHONWARNINGS="ignore"),
-        )
-        deadline = time.monotonic() + 300
-        while not ready.exists() and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert ready.exists()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 130, err[-2000:]
-        assert "Traceback" not in err
-        return err
-
     root = tmp_path / "results"
     err = interrupt(
         ("experiment", "fig5", "--preset", "smoke", "--root", str(root),
