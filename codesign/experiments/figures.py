@@ -3,7 +3,8 @@
 * :func:`plot_fig5`: success rate over training frames, 4 variants, one panel per env.
 * :func:`plot_fig6`: success rate against the test disturbance σ_ε, 4 variants.
 * :func:`table1_markdown` / :func:`plot_table1`: Table I with the paper's value and
-  the bootstrap CI beside each cell.
+  the bootstrap CI beside each cell; :func:`plot_table1_vs_paper`: every cell's mean
+  against the paper's, at a glance.
 * :func:`plot_fig7`: d_i* over iterations drawn as the tool, with its test success.
 * :func:`plot_final_designs` / :func:`plot_landscape`: where the runs' d_i* end in the
   design box, and a policy's success and q_rob over the whole box.
@@ -55,6 +56,7 @@ __all__ = [
     "plot_landscape_cross",
     "plot_stress",
     "plot_table1",
+    "plot_table1_vs_paper",
     "table1_display",
     "table1_markdown",
     "tool_polygons",
@@ -353,6 +355,102 @@ def plot_table1(source: str | Path | pd.DataFrame, path: str | Path) -> Path:
         fontsize=8,
     )
     fig.tight_layout()
+    return _save(fig, path)
+
+
+_ENV_COLORS = {
+    "Catch": "tab:blue",
+    "VPush": "tab:orange",
+    "PandaUPush": "tab:green",
+    "Scoop": "tab:purple",
+}
+
+
+def plot_table1_vs_paper(
+    source: str | Path | pd.DataFrame, path: str | Path, **table1_kwargs: Any
+) -> Path:
+    """Table I at a glance: every cell's mean against the paper's (PNG + PDF).
+
+    One panel per quantity (Q_s5, Q_e5); a point per row and env, at the paper's mean
+    (x) and ours (y), with our bootstrap CI as a bar. Above the diagonal is at or above
+    the paper. Filled points are the w < 1 rows, open ones w = 1. A cell below the
+    paper is labelled, and each panel's title counts the cells at or above it.
+
+    Args:
+        source: A results tree (or several:
+            :data:`~codesign.experiments.analysis.Roots`) or a
+            :func:`~codesign.experiments.analysis.table1` frame.
+        path: Where to write the PNG (the PDF goes beside it).
+        table1_kwargs: Passed to :func:`~codesign.experiments.analysis.table1` when
+            ``source`` is a tree (``envs``, ``seeds``, ``test``, ...).
+    """
+    t = (
+        source
+        if isinstance(source, pd.DataFrame)
+        else analysis.table1(source, **table1_kwargs)
+    )
+    cells = t[t["n_seeds"] > 0] if "n_seeds" in t else t.iloc[:0]
+    fig, axes = _subplots(1, 2, (9.6, 4.6))
+    for ax, q in zip(axes[0], ("q_s5", "q_e5"), strict=True):
+        label = {"q_s5": "Q_s5", "q_e5": "Q_e5"}[q]
+        have = cells[cells[f"paper_{q}_mean"].notna()] if len(cells) else cells
+        if have.empty:
+            _no_data(ax)
+            ax.set_title(label)
+            continue
+        lo, hi = 1.0, 0.0
+        for env in _env_order(have["env"]):
+            part = have[have["env"] == env]
+            colour = _ENV_COLORS.get(env, "0.3")
+            for w_lt1, face in ((True, colour), (False, "white")):
+                sub = part[part["w_lt1"].astype(bool) == w_lt1]
+                if sub.empty:
+                    continue
+                x = sub[f"paper_{q}_mean"].to_numpy(float)
+                y = sub[f"{q}_mean"].to_numpy(float)
+                err = np.vstack(
+                    [y - sub[f"{q}_ci_low"].to_numpy(float),
+                     sub[f"{q}_ci_high"].to_numpy(float) - y]
+                )  # fmt: skip
+                ax.errorbar(
+                    x, y, yerr=np.nan_to_num(err), fmt="o", ms=5.5, mfc=face,
+                    mec=colour, ecolor=colour, elinewidth=0.8, alpha=0.9,
+                    label=f"{env}, {'w < 1' if w_lt1 else 'w = 1'}",
+                )  # fmt: skip
+                lo = min(lo, float(np.nanmin(x)), float(np.nanmin(y)))
+                hi = max(hi, float(np.nanmax(x)), float(np.nanmax(y)))
+        short = have[have[f"{q}_mean"] < have[f"paper_{q}_mean"]]
+        labels = {r.name: r.label for r in PAPER_ROWS}
+        for r in short.itertuples(index=False):
+            ax.annotate(
+                f"{r.env}: {labels.get(r.row, r.row)}",
+                (getattr(r, f"paper_{q}_mean"), getattr(r, f"{q}_mean")),
+                xytext=(4, -10), textcoords="offset points", fontsize=6.5,
+                color="0.25",
+            )  # fmt: skip
+        lo, hi = max(0.0, lo - 0.05), min(1.02, hi + 0.03)
+        ax.plot([lo, hi], [lo, hi], color="0.5", lw=0.8, zorder=0)
+        ax.fill_between([lo, hi], [lo, hi], [hi, hi], color="0.93", zorder=-1, lw=0)
+        ax.set_xlim(lo, hi)
+        ax.set_ylim(lo, hi)
+        ax.set_aspect("equal")
+        ax.set_xlabel(f"paper's {label}")
+        ax.set_ylabel(f"ours: {label}, mean and bootstrap CI")
+        n_seeds = sorted({int(n) for n in have["n_seeds"]})
+        seeds = "/".join(str(n) for n in n_seeds)
+        ax.set_title(
+            f"{label}: {len(have) - len(short)} of {len(have)} cells at or above the "
+            f"paper ({seeds} seeds)",
+            fontsize=9,
+        )
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0][1].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7.5,
+                   frameon=False)  # fmt: skip
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
+    else:
+        fig.tight_layout()
     return _save(fig, path)
 
 

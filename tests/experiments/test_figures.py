@@ -314,3 +314,13 @@ def test_saved_pngs_are_palette_images_true_to_the_figure(tmp_path: Path) -> Non
     # 256 colours: a few levels off at most, on average well under one.
     assert np.abs(a - b).mean() < 1.0 and np.percentile(np.abs(a - b), 99) < 16
     assert path.stat().st_size < len(buf.getvalue())
+
+
+def test_table1_vs_paper_plots_the_tree_and_an_empty_one(
+    tree: Path, tmp_path: Path
+) -> None:
+    _png_ok(figures.plot_table1_vs_paper(tree, tmp_path / "vs.png"))
+    _png_ok(figures.plot_table1_vs_paper(tree, tmp_path / "vs2.png", envs=["VPush"]))
+    table = analysis.table1(tree)
+    _png_ok(figures.plot_table1_vs_paper(table, tmp_path / "vs3.png"))
+    _png_ok(figures.plot_table1_vs_paper(tmp_path / "empty", tmp_path / "none.png"))
