@@ -8,8 +8,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import overload
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from codesign.bo import OptimizationResult
 from codesign.experiments.figures import _save, _subplots
@@ -17,17 +19,41 @@ from codesign.experiments.figures import _save, _subplots
 __all__ = ["plot_optimization"]
 
 
+@overload
+def plot_optimization(
+    results: OptimizationResult | Sequence[OptimizationResult],
+    path: None = None,
+    *,
+    labels: Sequence[str] | None = None,
+) -> Figure: ...
+
+
+@overload
 def plot_optimization(
     results: OptimizationResult | Sequence[OptimizationResult],
     path: str | Path,
     *,
     labels: Sequence[str] | None = None,
-) -> Path:
+) -> Path: ...
+
+
+def plot_optimization(
+    results: OptimizationResult | Sequence[OptimizationResult],
+    path: str | Path | None = None,
+    *,
+    labels: Sequence[str] | None = None,
+) -> Path | Figure:
     """ρ_β(d_i*) and the test success of d_i* against rollouts, one line per run.
 
-    Writes ``path`` (PNG) and the same figure as PDF beside it.
+    With ``path``, writes it (PNG) and the same figure as PDF beside it, and returns
+    the PNG's path; without, returns the ``Figure`` (a notebook shows it).
+
+    Raises:
+        ValueError: With no run, or ``labels`` of another length.
     """
     runs = [results] if isinstance(results, OptimizationResult) else list(results)
+    if not runs:
+        raise ValueError("no run to plot")
     labels = list(labels) if labels is not None else [r.method for r in runs]
     fig, grid = _subplots(1, 2, (9, 3.4))
     axes = grid[0]
@@ -46,7 +72,7 @@ def plot_optimization(
     axes[1].legend(loc="lower right", fontsize=8)
     fig.suptitle(f"{env}: d* = {_design_text(runs[0])}", fontsize=9)
     fig.tight_layout()
-    return _save(fig, path)
+    return fig if path is None else _save(fig, path)
 
 
 def _design_text(result: OptimizationResult) -> str:

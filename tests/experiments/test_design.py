@@ -13,7 +13,7 @@ import pytest
 
 import codesign
 from codesign.bo import OptimizationResult
-from codesign.experiments import PolicyDesignProblem
+from codesign.experiments import PolicyDesignProblem, plot_optimization
 from codesign.policy import PolicyEvaluator, UniversalPolicy
 
 SMALL = {"n_rollouts": 2, "test_rollouts": 2, "n_envs": 4}
@@ -177,6 +177,8 @@ from codesign.bo import OptimizationResult
 from codesign.experiments import plot_optimization
 res = OptimizationResult.load({str(tmp_path / "run.json")!r})
 out = plot_optimization([res, res], {str(tmp_path / "p.png")!r}, labels=["a", "b"])
+fig = plot_optimization(res)  # no path: the Figure, for a notebook to show
+print(type(fig).__name__, len(fig.axes), len(fig.axes[1].lines))
 print(matplotlib.get_backend(), out.stat().st_size > 1000, plt.get_fignums())
 """
     res = codesign.optimize_design("VPush", "mtbo", budget=2, seed=0, **SMALL)
@@ -185,4 +187,6 @@ print(matplotlib.get_backend(), out.stat().st_size > 1000, plt.get_fignums())
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=300
     )
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split()[-3:] == ["pdf", "True", "[]"]
+    assert out.stdout.split()[-6:] == ["Figure", "2", "1", "pdf", "True", "[]"]
+    with pytest.raises(ValueError, match="no run"):
+        plot_optimization([])
