@@ -35,6 +35,9 @@ def interrupt(args: tuple[str, ...], ready: Path) -> str:
         stderr=subprocess.PIPE,
         text=True,
         env=dict(os.environ, PYTHONWARNINGS="ignore"),
+        # A shell's background job (CI's, say) inherits SIGINT ignored, and Python
+        # then keeps it ignored: the child gets the default back, as at a terminal.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     try:
         deadline = time.monotonic() + 300
