@@ -160,7 +160,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     try:
         result = train(config, out, resume=args.resume, progress=not args.quiet)
     except KeyboardInterrupt:
-        ckpt = out / "checkpoint.pt"
+        from codesign.policy.trainer import CHECKPOINT_NAME
+
+        ckpt = out / CHECKPOINT_NAME
         if ckpt.exists():
             print(
                 f"\ninterrupted: {ckpt} holds the last checkpoint (one every "
@@ -363,14 +365,14 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         "test_success": last.test_success,
         "rollouts": last.rollouts_total,
         "iterations": len(result.iterations),
-        "result": str(out / f"{result.method}-seed{result.seed}.json"),
-        "plot": str(out / f"{result.method}-seed{result.seed}.png"),
+        "result": str(saved),
+        "plot": str(saved.with_suffix(".png")),
     }
     if args.record:
         from codesign.experiments.design import record_final_design
 
         summary["recorded"] = record_final_design(
-            result, out / f"{result.method}-seed{result.seed}", policy=args.policy
+            result, saved.with_suffix(""), policy=args.policy
         )
     print(json.dumps(summary, indent=2))
     return 0

@@ -390,6 +390,7 @@ def plot_table1_vs_paper(
         else analysis.table1(source, **table1_kwargs)
     )
     cells = t[t["n_seeds"] > 0] if "n_seeds" in t else t.iloc[:0]
+    row_labels = {r.name: r.label for r in PAPER_ROWS}
     fig, axes = _subplots(1, 2, (9.6, 4.6))
     for ax, q in zip(axes[0], ("q_s5", "q_e5"), strict=True):
         label = {"q_s5": "Q_s5", "q_e5": "Q_e5"}[q]
@@ -419,12 +420,12 @@ def plot_table1_vs_paper(
                 )  # fmt: skip
                 lo = min(lo, float(np.nanmin(x)), float(np.nanmin(y)))
                 hi = max(hi, float(np.nanmax(x)), float(np.nanmax(y)))
-        short = have[have[f"{q}_mean"] < have[f"paper_{q}_mean"]]
-        labels = {r.name: r.label for r in PAPER_ROWS}
+        short = analysis.paper_shortfalls(have)
+        short = short[short["quantity"] == q]
         for r in short.itertuples(index=False):
             ax.annotate(
-                f"{r.env}: {labels.get(r.row, r.row)}",
-                (getattr(r, f"paper_{q}_mean"), getattr(r, f"{q}_mean")),
+                f"{r.env}: {row_labels.get(r.row, r.row)}",
+                (r.paper, r.ours),
                 xytext=(4, -10), textcoords="offset points", fontsize=6.5,
                 color="0.25",
             )  # fmt: skip

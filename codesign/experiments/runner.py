@@ -387,21 +387,22 @@ def plan_experiment(
                         sigma=STRONG_SIGMAS[env_id] if row.strong else None,
                     )
                     units.append(run)
+                    if config.kind not in RETEST_KINDS:
+                        continue
                     # The retest's rollouts, shared by its windows and stress points.
                     tested: dict[str, Any] = dict(
                         env_id=env_id,
                         row=row_name,
                         seed=seed,
-                        n=d.retest_rollouts.get(env_id, 1),
+                        n=d.retest_rollouts[env_id],
                         design_key=run.key,
                         train_key=tkey,
                     )
-                    if config.kind in RETEST_KINDS:
-                        retests.append(RetestUnit(**tested))
-                        retests += [
-                            WindowRetestUnit(**tested, start=a, stop=b)
-                            for a, b in d.retest_windows
-                        ]
+                    retests.append(RetestUnit(**tested))
+                    retests += [
+                        WindowRetestUnit(**tested, start=a, stop=b)
+                        for a, b in d.retest_windows
+                    ]
                     if config.kind == "stress":
                         stress += [
                             StressUnit(**tested, sigma=sigma)
