@@ -45,15 +45,19 @@ def own_env_id(name: str) -> str | None:
 
     ``"VPush"``, ``"vpush"``, ``"VPush-v0"`` and ``"codesign/VPush-v0"`` all give
     ``"codesign/VPush-v0"``; a name in another namespace (``"my/VPush-v0"``) is
-    another env and gives ``None``, as does ``"module:..."``.
+    another env and gives ``None``, as do ``"module:..."`` and a version that is not
+    registered (``"VPush-v1"``).
     """
     if name in ENV_IDS:
         return name
     if ":" in name or ("/" in name and name.split("/")[0].lower() != "codesign"):
         return None
-    key = name.split("/")[-1].split("-v")[0].lower()
-    by_short = {i.split("/")[-1].split("-v")[0].lower(): i for i in ENV_IDS}
-    return by_short.get(key)
+    key = name.split("/")[-1].lower()
+    for env_id in ENV_IDS:
+        full = env_id.split("/")[-1].lower()
+        if key in (full, full.rpartition("-v")[0]):
+            return env_id
+    return None
 
 
 def same_env(a: str, b: str) -> bool:

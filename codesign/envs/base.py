@@ -26,6 +26,7 @@ environment can drift from the contract.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, ClassVar, NamedTuple, Protocol
@@ -128,7 +129,10 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         super().__init__()
         for name, value in (("w_int", w_int), ("w_suc", w_suc), ("w_rob", w_rob)):
             if not (
-                isinstance(value, int | float) and math.isfinite(value) and value >= 0
+                isinstance(value, numbers.Real)
+                and not isinstance(value, bool)
+                and math.isfinite(value)
+                and value >= 0
             ):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
         if disturbance_sigma is None:
@@ -186,16 +190,18 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
             )
         design = options.get("design")
         task = options.get("task")
-        self.design = (
+        # Both into locals first: a bad design or task raises with the env as it was.
+        design = (
             self.design_space.sample(self.np_random)
             if design is None
             else self.design_space.validate(design)
         )
-        self.task = (
+        task = (
             self.task_space.sample(self.np_random)
             if task is None
             else self.task_space.validate(task)
         )
+        self.design, self.task = design, task
         s = self.state_dim
         self._obs_buf[s : s + self.design_space.dim] = self.design_space.to_unit(
             self.design

@@ -166,7 +166,10 @@ class Catch(CodesignEnv):
     object lands at about 29 units/s: with one step of 1/60 s it sinks up to 0.44
     units into the 0.5-thick base at the catch (measured, scripted catches, 60
     episodes), a hair from reaching the table through it; with two the deepest
-    overlap is 0.09 (pymunk's collision slop is 0.1). Each reset builds a fresh
+    overlap is 0.09 (pymunk's collision slop is 0.1) without disturbance and 0.29 at
+    the default σ_ε = 0.5, whose vertical kicks push the object in (scripted catches,
+    60 episodes each; at σ_ε = 2 the deepest of 100 is 0.41, and none goes through).
+    Each reset builds a fresh
     pymunk space (table, basket, object), so an episode is bit-for-bit independent
     of the ones before it; this costs about as much as a few control steps (see
     ``benchmarks/env_steps_catch.py``, ``reset_us``).
@@ -341,6 +344,10 @@ class Catch(CodesignEnv):
     state_dim: ClassVar[int] = 14
     action_dim: ClassVar[int] = 1
     default_disturbance_sigma: ClassVar[float] = 0.5
+    metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
+        "render_modes": ["rgb_array"],
+        "render_fps": CONTROL_HZ,
+    }
 
     #: p1_max, the largest escape height the design space allows, units.
     max_escape_height: ClassVar[float] = max_escape_height(

@@ -94,6 +94,7 @@ START_EE_Y = (0.20, 0.30)  # m (reference)
 START_HEADING_SPREAD = math.pi / 18  # rad: heading ~ HOME + U(-spread, spread)
 START_OBJECT_GAP = (0.02, 0.08)  # m: caging circle ahead of the mouth line
 START_OBJECT_LATERAL = (-0.03, 0.03)  # m: object offset across the tool axis
+START_CLEARANCE = 0.002  # m: the object starts at least this far from the tool
 START_GOAL_DISTANCE = (0.10, 0.30)  # m: goal beyond the object
 START_GOAL_ANGLE = math.pi / 4  # rad: goal direction within ± this of the tool axis
 # m: the goal region, where the arm can still get behind the object (at EE_HEIGHT it
@@ -507,9 +508,14 @@ class PandaUPush(CodesignEnv):
     (the reference: −π/2 exactly). Unlike the reference, whose object ignored the
     tool's position, the object spawns in front of the tool's mouth: its caging
     circle ``U(0.02, 0.08)`` m ahead of the mouth line, ``U(−0.03, 0.03)`` m off the
-    axis, yaw U(−π, π). The goal lies ``U(0.10, 0.30)`` m beyond the object within ±π/4
-    of the tool axis, rejection-sampled into x ∈ [0.30, 0.70], y ∈ [−0.35, 0.35] m,
-    where the arm can still get behind the object. All draws use ``np_random``.
+    axis, yaw U(−π, π). The caging radius is half the object's narrow width, so a
+    turned rectangle or quadrilateral can reach into the mouth from there (about 1 %
+    of resets): such an object is moved straight ahead along the tool axis until it
+    clears the tool by 2 mm (no random draw, so every other episode is as drawn; the
+    goal stays where it was drawn, at least 0.08 m away). The goal lies
+    ``U(0.10, 0.30)`` m beyond the object within ±π/4 of the tool axis,
+    rejection-sampled into x ∈ [0.30, 0.70], y ∈ [−0.35, 0.35] m, where the arm can
+    still get behind the object. All draws use ``np_random``.
 
     ## Episode End
 
@@ -556,6 +562,10 @@ class PandaUPush(CodesignEnv):
     state_dim: ClassVar[int] = 19
     action_dim: ClassVar[int] = 3
     default_disturbance_sigma: ClassVar[float] = 1.8
+    metadata: dict[str, Any] = {  # noqa: RUF012  (gymnasium reads it per class)
+        "render_modes": ["rgb_array"],
+        "render_fps": round(1.0 / CONTROL_PERIOD),
+    }
 
     # Attributes that live in the physics client; rebuilt on unpickling.
     _SIM_ATTRS: ClassVar[tuple[str, ...]] = (
@@ -962,6 +972,38 @@ class PandaUPush(CodesignEnv):
         self._goal = np.array([gx, gy], dtype=float)
         self._read_state()
 
+    def _clear_start(self, heading: float) -> None:
+        """Move an object that starts within ``START_CLEARANCE`` of the tool straight
+        ahead along the tool axis until it clears it; ``self._episode`` records where
+        it ends, so a replay starts there. No random draws: a clear start is
+        untouched."""
+        cid, episode = self._client, self._episode
+        assert episode is not None
+        c, s = math.cos(heading), math.sin(heading)
+        moved = False
+        for _ in range(50):
+            points = pb.getClosestPoints(
+                self._tool_body,
+                self._object_body,
+                START_CLEARANCE,
+                linkIndexB=2,
+                physicsClientId=cid,
+            )
+            gap = min((p[8] for p in points), default=START_CLEARANCE)
+            if gap >= START_CLEARANCE - 1e-6:
+                break
+            ox, oy, oyaw = episode["object"]
+            step = START_CLEARANCE - gap + 1e-4
+            ox, oy = ox + step * c, oy + step * s
+            episode["object"] = (ox, oy, oyaw)
+            for joint, value in enumerate((ox, oy)):
+                pb.resetJointState(
+                    self._object_body, joint, value, 0.0, physicsClientId=cid
+                )
+            moved = True
+        if moved:
+            self._read_state()
+
     # -- one control step of physics (deterministic given its inputs) ------------------
     def _advance(
         self, action: Sequence[float] | np.ndarray, force: np.ndarray | None
@@ -1096,6 +1138,7 @@ class PandaUPush(CodesignEnv):
         }
         self._log = array("d")
         self._start_episode(self._episode)
+        self._clear_start(h0)
         a4 = float(design[0])
         # Where the apex sits behind the object centre once the object rests in the U.
         self._seat = min(spec.caging_radius / math.sin(a4 / 2), u_tool_depth(design))

@@ -64,6 +64,46 @@ def test_bad_designs_and_tasks_raise(env_id: str) -> None:
     env.close()
 
 
+def test_failed_reset_leaves_the_env_as_it_was(env_id: str) -> None:
+    """A reset with a bad task raises before the design changes: env.design, the
+    scene and the observation keep agreeing (q_rob and rendering read env.design)."""
+    env = make(env_id)
+    base = env.unwrapped
+    ds, ts = base.design_space, base.task_space
+    env.reset(seed=0)
+    design, task = base.design.copy(), base.task
+    other = ds.sample(np.random.default_rng(1))
+    bad_task = "no-such-task" if ts.is_finite else ts.high + 1
+    with pytest.raises(ValueError):
+        env.reset(options={"design": other, "task": bad_task})
+    np.testing.assert_array_equal(base.design, design)
+    assert base.task == task
+    env.close()
+
+
+#: Control period of each env, s (the module constants the envs step with).
+CONTROL_PERIODS = {
+    "codesign/Catch-v0": "codesign.envs.catch:DT",
+    "codesign/VPush-v0": "codesign.envs.vpush:CONTROL_DT",
+    "codesign/Scoop-v0": "codesign.envs.scoop:CONTROL_DT",
+    "codesign/PandaUPush-v0": "codesign.envs.panda_upush:CONTROL_PERIOD",
+}
+
+
+def test_render_fps_is_the_control_rate(env_id: str) -> None:
+    """Gymnasium's video recorders play frames at metadata["render_fps"]; one frame
+    is rendered per step, so it must be the control rate (Catch is 60 Hz, Panda
+    UPush 10 Hz, not the base class's 30)."""
+    import importlib
+
+    module, _, name = CONTROL_PERIODS[env_id].partition(":")
+    period = getattr(importlib.import_module(module), name)
+    env = make(env_id)
+    fps = env.unwrapped.metadata["render_fps"]
+    env.close()
+    assert fps == round(1.0 / period)
+
+
 def test_rgb_array_render(env_id: str) -> None:
     env = make(env_id, render_mode="rgb_array")
     env.reset(seed=0)
@@ -86,6 +126,12 @@ def test_bad_constructor_arguments(env_id: str) -> None:
     ):
         with pytest.raises(ValueError):
             env_cls(**kwargs)
+    # numpy scalars are numbers too, as for disturbance_sigma; a bool is not
+    env = env_cls(w_rob=np.float32(0.5), w_int=np.int64(1), disturbance_sigma=0.0)
+    assert (env.w_rob, env.w_int) == (0.5, 1.0) and type(env.w_rob) is float
+    env.close()
+    with pytest.raises(ValueError):
+        env_cls(w_suc=True)
 
 
 def test_scripted_controller_runs(env_id: str) -> None:

@@ -293,6 +293,37 @@ def test_pickled_clone_continues_identically_after_contact() -> None:
     clone.close()
 
 
+def _tool_object_gap(env: PandaUPush) -> float:
+    points = pb.getClosestPoints(
+        env._tool_body,
+        env._object_body,
+        0.05,
+        linkIndexB=2,
+        physicsClientId=env._client,
+    )
+    return min((p[8] for p in points), default=0.05)
+
+
+def test_the_object_never_starts_inside_the_tool() -> None:
+    """A turned rectangle's reach exceeds its caging radius (half its narrow width),
+    so about 1 % of draws put it into the mouth, up to 10 mm deep (seeds 679 and 848
+    among them); reset moves such an object ahead until it clears the tool by
+    START_CLEARANCE, and a pickled copy replays the moved start."""
+    env = PandaUPush()
+    gaps = []
+    for seed in (679, 848, *range(100)):
+        env.reset(seed=seed)
+        gaps.append(_tool_object_gap(env))
+    assert min(gaps) >= panda_upush.START_CLEARANCE - 1e-5
+    env.reset(seed=679)
+    pose = env.object_pose.copy()
+    clone = pickle.loads(pickle.dumps(env))
+    np.testing.assert_array_equal(clone.object_pose, pose)
+    assert _tool_object_gap(clone) >= panda_upush.START_CLEARANCE - 1e-5
+    env.close()
+    clone.close()
+
+
 def test_disturbance_impulse_does_not_depend_on_the_substep() -> None:
     """ε acts for 2 ms whatever the physics step: one kick moves the object alike."""
     moved = []

@@ -78,6 +78,10 @@ def test_a_shipped_policy_is_found_by_the_short_name_the_cli_takes() -> None:
     assert own_env_id("catch") == "codesign/Catch-v0"
     assert own_env_id("codesign/PandaUPush-v0") == "codesign/PandaUPush-v0"
     assert own_env_id("my/Catch-v0") is None and own_env_id("Reach") is None
+    # a version nothing registers is not ours (it used to map to v0)
+    for name in ("VPush-v1", "codesign/VPush-v7", "Catch-v0-extra"):
+        assert own_env_id(name) is None, name
+    assert own_env_id("vpush-V0") == "codesign/VPush-v0"
     with pytest.raises(FileNotFoundError, match="own envs only"):
         UniversalPolicy.pretrained("Reach")
     ev = PolicyEvaluator(UniversalPolicy.pretrained("VPush"), "vpush", n_rollouts=1)
