@@ -43,3 +43,8 @@ def __getattr__(name: str) -> object:
 
         return optimize_design
     raise AttributeError(f"module 'codesign' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    # the lazy name too, so that tab completion and dir() show the main entry point
+    return sorted(set(globals()) | set(__all__))

@@ -22,6 +22,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import shlex
 import sys
 import typing
@@ -86,6 +87,22 @@ _ENV_HELP = (
 )
 
 
+def _json_ready(value: Any) -> Any:
+    """``value`` with NaN and infinities as ``None``: JSON has no NaN, and strict
+    parsers (JavaScript's, Python's with ``parse_constant``) refuse it."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def _print_json(value: Any) -> None:
+    print(json.dumps(_json_ready(value), indent=2, allow_nan=False))
+
+
 # -- demo ------------------------------------------------------------------------
 def _cmd_demo(args: argparse.Namespace) -> int:
     from codesign.demo import run_demo
@@ -100,7 +117,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             else None
         ),
     )
-    print(json.dumps(summary, indent=2))
+    _print_json(summary)
     return 0
 
 
@@ -126,13 +143,21 @@ def _add_config_options(parser: argparse.ArgumentParser) -> None:
         }
         if f.name == "hidden_sizes":
             kwargs.update(type=int, nargs="+", metavar="WIDTH")
+        elif hint is bool:
+            kwargs.update(action=argparse.BooleanOptionalAction)
         elif hint in (int,):
             kwargs.update(type=int)
         else:
             kwargs.update(type=float)
         default = f.default if f.default is not dataclasses.MISSING else None
+        if f.name == "hidden_sizes" and f.default_factory is not dataclasses.MISSING:
+            default = " ".join(str(w) for w in f.default_factory())
+        # Without the flag the --preset decides (the paper preset is per env), and a
+        # field the preset leaves alone keeps PPOConfig's default.
         if default is not None:
-            kwargs["help"] += f" (default {default})"
+            kwargs["help"] += f" (default: the preset's, else {default})"
+        else:
+            kwargs["help"] += " (default: the preset's, else the env's)"
         parser.add_argument(flag, **kwargs)
 
 
@@ -152,17 +177,26 @@ def _cmd_train(args: argparse.Namespace) -> int:
         config = preset(env_id, args.preset, **overrides)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from exc
+    from codesign.policy.trainer import CHECKPOINT_NAME
+
     out = Path(args.out or f"runs/{env_id.split('/')[-1]}-seed{config.seed}")
+    ckpt = out / CHECKPOINT_NAME
+    if ckpt.exists() and not args.resume:  # refused before anything is written
+        raise ValueError(
+            f"{ckpt} exists: pass --resume to continue that training, or choose "
+            "another --out"
+        )
     log.info("training %s into %s", env_id, out)
     out.mkdir(parents=True, exist_ok=True)
-    command = "codesign " + " ".join(shlex.quote(a) for a in sys.argv[1:])
-    (out / "command.txt").write_text(command + "\n")
+    # The command that started the training (`codesign ship` puts it in the model
+    # card); a resumed training must have the same config, so its command is kept.
+    command_file = out / "command.txt"
+    if not (ckpt.exists() and command_file.exists()):
+        command = "codesign " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+        command_file.write_text(command + "\n")
     try:
         result = train(config, out, resume=args.resume, progress=not args.quiet)
     except KeyboardInterrupt:
-        from codesign.policy.trainer import CHECKPOINT_NAME
-
-        ckpt = out / CHECKPOINT_NAME
         if ckpt.exists():
             print(
                 f"\ninterrupted: {ckpt} holds the last checkpoint (one every "
@@ -172,14 +206,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         else:
             print("\ninterrupted before the first checkpoint", file=sys.stderr)
         return 130
-    print(
-        json.dumps(
-            {
-                k: str(v) if isinstance(v, Path) else v
-                for k, v in dataclasses.asdict(result).items()
-            },
-            indent=2,
-        )
+    _print_json(
+        {
+            k: str(v) if isinstance(v, Path) else v
+            for k, v in dataclasses.asdict(result).items()
+        }
     )
     return 0
 
@@ -237,7 +268,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         row["env_id"] = policy.env_id
         rows.append(row)
     if args.task is not None:
-        print(json.dumps(rows[0], indent=2))
+        _print_json(rows[0])
         return 0
     values = [r["score"] for r in rows]
     out = {
@@ -254,7 +285,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
             {k: v for k, v in r.items() if k not in ("design", "env_id")} for r in rows
         ],
     }
-    print(json.dumps(out, indent=2))
+    _print_json(out)
     return 0
 
 
@@ -296,7 +327,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
         "frames": len(rec.frames),
         **files,
     }
-    print(json.dumps(summary, indent=2))
+    _print_json(summary)
     return 0
 
 
@@ -374,7 +405,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         summary["recorded"] = record_final_design(
             result, saved.with_suffix(""), policy=args.policy
         )
-    print(json.dumps(summary, indent=2))
+    _print_json(summary)
     return 0
 
 
@@ -426,7 +457,7 @@ def _cmd_envs(args: argparse.Namespace) -> int:
             raise SystemExit(f"--import {module}: {exc}") from None
     entries = [_env_entry(env_id) for env_id in registered_envs()]
     if args.json:
-        print(json.dumps(entries, indent=2))
+        _print_json(entries)
         return 0
     from codesign.envs import env_class
 
@@ -473,7 +504,7 @@ def _cmd_info(args: argparse.Namespace) -> int:
         out = {"versions": versions, "git": git, "platform": plat}
         if against is not None:
             out["against"] = against
-        print(json.dumps(out, indent=2))
+        _print_json(out)
         return 0 if against is None or against["same_kernels"] else 1
     print(f"codesign {versions['codesign']} (git {git[:12]})")
     # One package and its version never split over two lines.
@@ -553,11 +584,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     checks = {
         name: "skipped" if name in skip else failures.get(name, "ok") for name in CHECKS
     }
-    print(
-        json.dumps(
-            {"env_id": env_id, "passed": not failures, "checks": checks}, indent=2
-        )
-    )
+    _print_json({"env_id": env_id, "passed": not failures, "checks": checks})
     return 1 if failures else 0
 
 
@@ -574,7 +601,7 @@ def _cmd_ship(args: argparse.Namespace) -> int:
     card = ship_policy(
         run, args.name, command=command, n_eval=args.n, seed=args.seed, dest=args.dest
     )
-    print(json.dumps(card["random_pair_success"], indent=2))
+    _print_json(card["random_pair_success"])
     return 0
 
 
@@ -647,7 +674,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
-        print(json.dumps(plan.to_dict(Path(args.root)), indent=2))
+        _print_json(plan.to_dict(Path(args.root)))
         return 0
     try:
         report = run_experiment(
@@ -661,7 +688,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             progress=not args.quiet,
         )
     except ExperimentError as exc:
-        print(json.dumps(exc.report.to_dict(), indent=2))
+        _print_json(exc.report.to_dict())
         print(f"error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -671,7 +698,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 130
-    print(json.dumps(report.to_dict(), indent=2))
+    _print_json(report.to_dict())
     return 0
 
 
@@ -715,10 +742,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "train",
         help="train a universal PPO policy",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("env", help=_ENV_HELP)
-    p.add_argument("--preset", default="paper", choices=["smoke", "paper"])
+    p.add_argument(
+        "--preset",
+        default="paper",
+        choices=["smoke", "paper"],
+        help="the budgets and settings to start from; the flags below change them "
+        "(default paper: the paper's, per env)",
+    )
     p.add_argument("--out", help="output folder (default runs/<Env>-seed<seed>)")
     p.add_argument(
         "--resume",
@@ -1000,7 +1032,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, FileExistsError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -94,7 +94,16 @@ def run_demo(
     Returns:
         Per env: success rate per task without and with the default disturbance, and
         the written files.
+
+    Raises:
+        ValueError: ``episodes`` or ``seed`` not a non-negative integer (``episodes``
+            at least 1).
     """
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {}
     for env_id in env_ids or ENV_IDS:

@@ -99,6 +99,15 @@ def test_train_help_is_generated_from_the_config() -> None:
     ):
         assert flag in out.stdout
     assert "Frames per gradient step" in out.stdout
+    # Without a flag the preset decides, and the help says so (it used to print
+    # PPOConfig's defaults, which the paper preset overrides per env).
+    assert "(default: the preset's, else 5000000)" in " ".join(out.stdout.split())
+    assert "(default: None)" not in out.stdout
+    # A bool field is a flag pair (it used to be parsed as a float: no value worked).
+    parse = build_parser().parse_args
+    assert parse(["train", "VPush", "--no-log-robustness"]).log_robustness is False
+    assert parse(["train", "VPush", "--log-robustness"]).log_robustness is True
+    assert parse(["train", "VPush"]).log_robustness is None
 
 
 def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
@@ -120,8 +129,14 @@ def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
     summary = json.loads(res.stdout[res.stdout.index("{") :])
     assert summary["frames"] >= 2048
     assert (out / "policy.pt").exists() and (out / "progress.csv").exists()
+    command = (out / "command.txt").read_text()
+    assert "--seed 3" in command
     again = run("train", "VPush", "--preset", "smoke", "--out", str(out), "--quiet")
-    assert again.returncode != 0 and "resume" in again.stderr
+    assert again.returncode == 2 and "--resume" in again.stderr
+    assert "Traceback" not in again.stderr
+    # refused before anything is written: the model card's command stays the seed-3
+    # one (it used to be overwritten with the refused command's)
+    assert (out / "command.txt").read_text() == command
     ev = run(
         "evaluate",
         str(out / "policy.pt"),
@@ -185,6 +200,29 @@ def test_demo_writes_frames(tmp_path: Path) -> None:
     assert set(entry["success_rate"]) == {"circle", "square"}
     assert Path(entry["gif"]).stat().st_size > 1000
     assert Path(entry["filmstrip"]).stat().st_size > 1000
+    # no episodes is an error, not a ZeroDivisionError traceback (0) or rates of -0.0
+    for n in ("0", "-1"):
+        bad = run("demo", "--episodes", n, "--env", "VPush", "--out", str(tmp_path))
+        assert bad.returncode == 2 and "episodes must be an integer >= 1" in bad.stderr
+        assert "Traceback" not in bad.stderr
+
+
+def test_printed_json_is_strict_json() -> None:
+    """NaN (a success rate over no episodes) is printed as null: JSON has no NaN."""
+    import contextlib
+    import io
+
+    from codesign.cli import _print_json
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        _print_json({"a": float("nan"), "b": [1.0, float("inf")], "c": (2, "x")})
+
+    def refuse(name: str) -> None:
+        raise AssertionError(name)
+
+    parsed = json.loads(buf.getvalue(), parse_constant=refuse)
+    assert parsed == {"a": None, "b": [1.0, None], "c": [2, "x"]}
 
 
 def test_evaluate_names_a_missing_checkpoint_or_policy(tmp_path: Path) -> None:

@@ -82,3 +82,10 @@ def test_kernel_mismatch_names_the_fields_that_decide_the_kernels() -> None:
     # A record made before "blas" and "kernel_env" were recorded: unknown, not other.
     old = {k: v for k, v in here.items() if k not in ("blas", "kernel_env")}
     assert kernel_mismatch(old) == []
+
+
+def test_dir_lists_the_lazy_entry_point() -> None:
+    import codesign
+
+    assert "optimize_design" in dir(codesign)  # it is imported on first use
+    assert set(codesign.__all__) <= set(dir(codesign))

@@ -231,7 +231,7 @@ def optimize_design(
     evaluator = PolicyEvaluator(
         pol,
         env_id,
-        n_rollouts=n_rollouts or settings.n_rollouts,
+        n_rollouts=settings.n_rollouts if n_rollouts is None else n_rollouts,
         w=w,
         sigma=sigma,
         seed=seed,
@@ -242,7 +242,10 @@ def optimize_design(
         robustness=w < 1,
     )
     problem = PolicyDesignProblem(
-        evaluator, test_rollouts=test_rollouts or settings.test_rollouts
+        evaluator,
+        test_rollouts=(
+            settings.test_rollouts if test_rollouts is None else test_rollouts
+        ),
     )
     out_path = None
     if out_dir is not None:
@@ -311,7 +314,9 @@ def record_final_design(
         result: A finished or partial run of :func:`optimize_design`.
         out: The files' stem: ``<out>-test<j>-success.gif`` (and ``.png``), and
             ``<out>-test<j>-failure...`` for the failed one.
-        policy: The policy the run used; ``None`` is the env's shipped policy.
+        policy: The policy the run used; ``None`` loads the one the run records
+            (``result.problem["policy_source"]``) where that file is here, else the
+            env's shipped policy (with a warning if the run used another).
         every: Keep every ``every``-th frame (and the first and last).
 
     Returns:
@@ -334,6 +339,16 @@ def record_final_design(
     env_id = str(problem["env_id"])
     n = int(problem["test_rollouts"])
     design = result.iterations[-1].best_design
+    if policy is None and problem.get("policy_source"):
+        source = Path(str(problem["policy_source"]))
+        if source.is_file():
+            policy = source
+        elif source.parent.parts[-2:] != ("codesign", "policies"):  # not a shipped
+            log.warning(
+                "the run's policy %s is not here: rendering with the shipped policy; "
+                "pass policy= for the run's",
+                source,
+            )
     with PolicyEvaluator(
         _resolve_policy(env_id, policy),
         env_id,

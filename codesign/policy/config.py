@@ -21,7 +21,8 @@ class PPOConfig:
     """PPO over designs and tasks sampled each episode (Algorithm 1, lines 1–7)."""
 
     env_id: str = "codesign/VPush-v0"
-    """Registered environment id."""
+    """Registered environment id (a short name of codesign's own, ``"VPush"``, is
+    taken for its full id)."""
 
     total_frames: int = 5_000_000
     """Environment steps (frames) to train for."""
@@ -104,6 +105,10 @@ class PPOConfig:
     No effect when w_rob > 0."""
 
     def __post_init__(self) -> None:
+        from codesign.envs import own_env_id
+
+        # "VPush", "catch" name our envs here as everywhere else in the API
+        object.__setattr__(self, "env_id", own_env_id(self.env_id) or self.env_id)
         positive = (
             "total_frames",
             "n_envs",
@@ -298,13 +303,17 @@ def preset(env_id: str, name: str = "paper", **overrides: Any) -> PPOConfig:
     """A named configuration for an environment.
 
     Args:
-        env_id: Registered environment id.
+        env_id: Registered environment id, or the short name of one of codesign's
+            (``"VPush"``).
         name: ``"smoke"`` (seconds, for tests) or ``"paper"``.
         **overrides: Fields to change on top of the preset.
 
     Raises:
         ValueError: for an unknown preset name.
     """
+    from codesign.envs import own_env_id
+
+    env_id = own_env_id(env_id) or env_id
     if name == "smoke":
         values: dict[str, Any] = dict(_SMOKE)
     elif name == "paper":

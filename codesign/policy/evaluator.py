@@ -223,6 +223,8 @@ class PolicyEvaluator:
         self.policy = policy
         self.n_rollouts = n_rollouts
         self.w = float(w)
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
         self.seed = int(seed)
         self.deterministic = bool(deterministic)
         self.env_kwargs = dict(env_kwargs or {})

@@ -187,6 +187,7 @@ def train(
     Returns:
         Paths and final figures; see :class:`TrainResult`.
     """
+    env_class(config.env_id)  # an unknown env fails here, before out_dir is made
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ckpt_path, log_path = out / CHECKPOINT_NAME, out / LOG_NAME

@@ -15,6 +15,7 @@ import codesign
 from codesign.bo import OptimizationResult
 from codesign.experiments import PolicyDesignProblem, plot_optimization
 from codesign.policy import PolicyEvaluator, UniversalPolicy
+from codesign.policy.universal import pretrained_path
 
 SMALL = {"n_rollouts": 2, "test_rollouts": 2, "n_envs": 4}
 
@@ -77,6 +78,37 @@ def test_record_final_design_renders_the_first_success_and_failure(
         assert out[key]["gif"] == str(tmp_path / "sub" / f"ga-test{j}-{key}.gif")
         assert Path(out[key]["gif"]).stat().st_size > 1000
         assert Path(out[key]["filmstrip"]).is_file()
+    # With policy=None the run's own policy is rendered where its file is here (it
+    # used to be the shipped one whatever the run used); a missing one is said.
+    import shutil
+
+    import codesign.experiments.design as design_module
+
+    copy = tmp_path / "mine" / "policy.pt"
+    copy.parent.mkdir()
+    shutil.copy(pretrained_path("codesign/VPush-v0"), copy)
+    loaded: list[str] = []
+    real_load = UniversalPolicy.load.__func__  # type: ignore[attr-defined]
+
+    def spy(cls, path, **kwargs):  # type: ignore[no-untyped-def]
+        loaded.append(str(path))
+        return real_load(cls, path, **kwargs)
+
+    mine = OptimizationResult.from_dict(
+        {**res.to_dict(), "problem": {**res.problem, "policy_source": str(copy)}}
+    )
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(design_module.UniversalPolicy, "load", classmethod(spy))
+        again = codesign.experiments.record_final_design(mine, tmp_path / "mine" / "r")
+    assert loaded == [str(copy)] and again["test_success"] == out["test_success"]
+    gone = OptimizationResult.from_dict(
+        {**res.to_dict(), "problem": {**res.problem, "policy_source": "/no/p.pt"}}
+    )
+    with pytest.MonkeyPatch.context() as mp:
+        warned: list[str] = []
+        mp.setattr(design_module.log, "warning", lambda msg, *a: warned.append(msg % a))
+        codesign.experiments.record_final_design(gone, tmp_path / "gone" / "r")
+    assert any("/no/p.pt is not here" in w for w in warned)
     empty = OptimizationResult.from_dict({**res.to_dict(), "iterations": []})
     with pytest.raises(ValueError, match="no iterations"):
         codesign.experiments.record_final_design(empty, tmp_path / "x")
@@ -105,6 +137,9 @@ def test_ga_and_bo_charge_every_task() -> None:
         ({"budget": 0}, "budget"),
         ({"policy": "CATCH"}, "trained on"),
         ({"n_workers": 0}, "n_workers must be an integer >= 1"),
+        # 0 is refused, not taken for "the default" (it used to be: `or`)
+        ({"n_rollouts": 0}, "n_rollouts must be an integer >= 1"),
+        ({"test_rollouts": 0}, "test_rollouts must be >= 1"),
     ],
 )
 def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:

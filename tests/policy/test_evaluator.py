@@ -141,6 +141,9 @@ def test_bad_arguments(policy: UniversalPolicy) -> None:
         PolicyEvaluator(policy, n_rollouts=0)
     with pytest.raises(ValueError, match="sigma"):
         PolicyEvaluator(policy, sigma=-1.0)
+    for seed in (-1, 1.5, True):  # used to fail at evaluate(), or be truncated
+        with pytest.raises(ValueError, match="seed must be a non-negative integer"):
+            PolicyEvaluator(policy, seed=seed)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="trained on 'codesign/VPush-v0'"):
         PolicyEvaluator(policy, env_id="codesign/Catch-v0")
     ev = PolicyEvaluator(policy, n_rollouts=1)

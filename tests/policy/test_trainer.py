@@ -199,6 +199,20 @@ def test_kill_and_resume_reaches_the_uninterrupted_result(
     assert _returns(ref) == _returns(out)
 
 
+def test_short_env_names_and_unknown_envs(tmp_path: Path) -> None:
+    """preset and PPOConfig take "Scoop" for codesign/Scoop-v0 (the paper preset used
+    to fall back to the generic defaults); an unknown env fails before out_dir is
+    made."""
+    from codesign.policy import PPOConfig, preset
+
+    assert preset("Scoop", "paper") == preset("codesign/Scoop-v0", "paper")
+    assert PPOConfig(env_id="catch").env_id == "codesign/Catch-v0"
+    assert PPOConfig(env_id="my/Env-v0").env_id == "my/Env-v0"  # not ours: as given
+    with pytest.raises(ValueError, match="no environment is registered as 'Nope'"):
+        train(PPOConfig(env_id="Nope"), tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
+
+
 def test_refuses_other_env_and_damaged_files(smoke_run: Path, tmp_path: Path) -> None:
     src = smoke_run / "policy.pt"
     with pytest.raises(CheckpointError, match="VPush"):
