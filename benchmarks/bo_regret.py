@@ -10,6 +10,13 @@ rollouts, 10 here, so the two rows differ by that factor) and saved as
 
 Run: ``python benchmarks/bo_regret.py OUT_DIR [--seeds 3] [--evaluations 40]
 [--beta 1.0] [--smoke]`` (``--smoke``: 1 seed, 8 evaluations, 2 tasks only).
+
+``--compare-task-models`` instead runs MTBO (with the count rule for λ_h, as
+``optimize_design`` does) with each surrogate of ``codesign.bo.surrogate.TASK_MODELS``
+on the finite-H problems and on one whose two tasks have optima 0.3 apart (1-D
+designs), and writes ``task_models_beta<β>.json``: per surrogate the final regret, the
+share of pairs the least-sampled task got, and the error of the reported ρ_β(d*);
+it prints the ratio of BoTorch's default's regret to the default's.
 """
 
 from __future__ import annotations
@@ -140,6 +147,90 @@ def run(out_dir: Path, seeds: int, evaluations: int, beta: float, smoke: bool) -
     print(f"wrote {out_dir / 'bo_regret.png'}")
 
 
+def _task_model_problems() -> dict[str, SyntheticMultiTaskProblem]:
+    from codesign.spaces import DesignSpace, Parameter, TaskSpace
+
+    shifted = SyntheticMultiTaskProblem(
+        shifts=np.array([[0.0], [-0.3]]),
+        scales=np.array([0.5, 0.5]),
+        offsets=np.array([0.05, 0.05]),
+        task_space=TaskSpace.finite(["a", "b"]),
+        design_space=DesignSpace([Parameter("x", 0.0, 1.0)]),
+        noise_std=0.01,
+    )
+    return {
+        "2 tasks": SyntheticMultiTaskProblem.finite(2, 2, noise_std=0.01),
+        "5 tasks": SyntheticMultiTaskProblem.finite(5, 2, noise_std=0.01),
+        "shifted optima": shifted,
+    }
+
+
+def compare_task_models(
+    out_dir: Path, seeds: int, evaluations: int, beta: float
+) -> None:
+    from codesign.bo import MTBOConfig
+    from codesign.bo.surrogate import TASK_MODELS
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table: dict[str, dict[str, dict[str, object]]] = {}
+    for pname, problem in _task_model_problems().items():
+        table[pname] = {}
+        n_tasks = problem.task_space.n_tasks
+        for task_model in TASK_MODELS:
+            config = MTBOConfig(lambda_rule="count", task_model=task_model)
+            rows = []
+            for seed in range(seeds):
+                start = time.perf_counter()
+                result = optimize(
+                    problem,
+                    "mtbo",
+                    budget=evaluations,
+                    beta=beta,
+                    seed=seed,
+                    config=config,
+                )
+                tasks = [int(t) for t in result.all_pairs()[1]]
+                d_star = result.final_design
+                rows.append(
+                    {
+                        "regret": float(problem.regret(d_star, beta)),
+                        "least_task_share": min(tasks.count(h) for h in range(n_tasks))
+                        / len(tasks),
+                        "rho_error": abs(
+                            float(result.best_values[-1])
+                            - float(problem.true_design_score(d_star, beta)[0])
+                        ),
+                        "seconds": time.perf_counter() - start,
+                    }
+                )
+            table[pname][task_model] = {
+                key: float(np.mean([r[key] for r in rows])) for key in rows[0]
+            } | {"regret_per_seed": [r["regret"] for r in rows]}
+            t = table[pname][task_model]
+            print(
+                f"{pname:14s} {task_model:11s}: regret {t['regret']:.4f}, "
+                f"least-sampled "
+                f"task {t['least_task_share']:.2f} of pairs, |ρ_β error| "
+                f"{t['rho_error']:.3f}, {t['seconds']:.1f} s per run",
+                flush=True,
+            )
+        base, new = (table[pname][m]["regret"] for m in ("botorch", "correlation"))
+        print(f"{pname:14s} regret ratio botorch / correlation: {base / new:.1f}")
+    (out_dir / f"task_models_beta{beta:g}.json").write_text(
+        json.dumps(
+            {
+                "beta": beta,
+                "seeds": seeds,
+                "evaluations": evaluations,
+                "table": table,
+                "date": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
+            },
+            indent=1,
+        )
+        + "\n"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("out_dir", type=Path)
@@ -148,12 +239,16 @@ def main() -> None:
     parser.add_argument("--beta", type=float, default=1.0)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--smoke", action="store_true")
+    parser.add_argument("--compare-task-models", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     warnings.filterwarnings("ignore")
     logging.basicConfig(level=logging.WARNING)
     if args.smoke:
         args.seeds, args.evaluations = 1, 8
+    if args.compare_task_models:
+        compare_task_models(args.out_dir, args.seeds, args.evaluations, args.beta)
+        return
     run(args.out_dir, args.seeds, args.evaluations, args.beta, args.smoke)
 
 

@@ -47,7 +47,7 @@ from codesign.bo.acquisition import ContinuousTaskUCB, TaskUCB, count_based_lamb
 from codesign.bo.design_score import maximize_design_score
 from codesign.bo.problem import DesignProblem
 from codesign.bo.result import IterationRecord, OptimizationResult
-from codesign.bo.surrogate import fit_model, rebuild_model
+from codesign.bo.surrogate import TASK_MODELS, fit_model, rebuild_model
 
 __all__ = ["MTBOConfig", "run_mtbo"]
 
@@ -65,6 +65,13 @@ class MTBOConfig:
         n_init: Sobol pairs before the first acquisition step; ``None`` means
             ``max(2, |H|)`` for a finite H and 3 for an interval. Counted in the budget.
         rank: Rank of the ICM task covariance (finite H; capped at |H|).
+        task_model: The surrogate of a finite H (:data:`~codesign.bo.surrogate.
+            TASK_MODELS`): ``"correlation"``, one prior mean and unit prior variance
+            for every task and a task correlation matrix; ``"botorch"``, BoTorch's
+            ``MultiTaskGP`` default (a mean per task, task variances relative to task
+            0), whose task seen once collapses to σ = 0 and is then never explored
+            (module doc of :mod:`codesign.bo.surrogate`). Runs saved before this
+            field existed used ``"botorch"``.
         lambdas: Exploration weight λ: one value for every task, or one per task
             (finite H), or ``(λ at the low end, λ at the high end)`` (interval H,
             linear in between). Weights act on the standardised score scale.
@@ -99,6 +106,7 @@ class MTBOConfig:
 
     n_init: int | None = None
     rank: int = 1
+    task_model: Literal["correlation", "botorch"] = "correlation"
     lambdas: float | tuple[float, ...] = 2.0
     lambda_rule: Literal["fixed", "count"] = "fixed"
     lambda_max_ratio: float = 3.0
@@ -145,6 +153,10 @@ class MTBOConfig:
                 "lambdas must be a number >= 0 or a tuple of them, got "
                 f"{self.lambdas!r};"
                 " e.g. lambdas=2.0 or lambdas=(1.0, 3.0)"
+            )
+        if self.task_model not in TASK_MODELS:
+            raise ValueError(
+                f"task_model must be one of {TASK_MODELS}, got {self.task_model!r}"
             )
         if self.task_search not in ("enumerate", "per_task"):
             raise ValueError(
@@ -417,13 +429,23 @@ def _fit(
                 config.rank,
                 maxiter=config.warm_fit_maxiter,
                 init=previous,
+                task_model=config.task_model,
             )
         )
     cold_due = (
         config.cold_refit_every > 0 and (i + 1) % config.cold_refit_every == 0
     ) or (len(X) < config.cold_fit_below)
     if previous is None or cold_due:
-        fits.append(fit_model(X, Y, n_tasks, config.rank, maxiter=config.fit_maxiter))
+        fits.append(
+            fit_model(
+                X,
+                Y,
+                n_tasks,
+                config.rank,
+                maxiter=config.fit_maxiter,
+                task_model=config.task_model,
+            )
+        )
     best = max(fits, key=lambda f: f.mll)
     return best.hyperparameters, {"mll": best.mll, "warm": best.warm, "fits": len(fits)}
 
@@ -475,7 +497,7 @@ def run_mtbo(
     if params is not None:
         X = _model_inputs(problem, np.stack(designs_l), tasks_l)
         Y = torch.tensor(scores_l, dtype=torch.float64).unsqueeze(-1)
-        model = rebuild_model(X, Y, n_tasks, config.rank, params)
+        model = rebuild_model(X, Y, n_tasks, config.rank, params, config.task_model)
 
     for i in range(len(result.iterations), budget):
         start = time.perf_counter()
@@ -500,7 +522,7 @@ def run_mtbo(
             Y = torch.tensor(scores_l, dtype=torch.float64).unsqueeze(-1)
             t0 = time.perf_counter()
             params, fit_info = _fit(problem, config, X, Y, params, i)
-            model = rebuild_model(X, Y, n_tasks, config.rank, params)
+            model = rebuild_model(X, Y, n_tasks, config.rank, params, config.task_model)
             t_fit = time.perf_counter() - t0
             t0 = time.perf_counter()
             best_u, best_v = maximize_design_score(

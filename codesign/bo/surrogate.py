@@ -18,6 +18,17 @@ well-conditioned unit box too.
   held-out error (RMSE 0.036 against 0.046 at 2 tasks, 0.057 against 0.065 at 5), one
   noise level per task, and positive task correlations, which is what tasks scored by
   one policy give.
+* Finite H, ``task_model="correlation"`` (the default): the same ``MultiTaskGP``, but
+  every task has the same prior mean (one ``ConstantMean``) and unit prior variance,
+  the task kernel being a correlation matrix (:class:`CorrelationIndexKernel`).
+  BoTorch's own (``task_model="botorch"``) gives each task its constant mean and a
+  free variance relative to task 0. There, a task seen once is fitted with its mean
+  at that one score and its variance driven to 0: its posterior is flat with σ = 0,
+  so a UCB never picks that task again (with the default initial design, one pair a
+  task, MTBO sampled task 0 at 49 of 50 iterations on Catch and VPush) and ρ_β for
+  β < 1 reads a constant for it. Runs recorded without a ``task_model`` in their
+  config used ``"botorch"``. Measured on synthetic problems
+  (``benchmarks/bo_regret.py --compare-task-models``).
 * Interval H: ``SingleTaskGP`` over the joint input (ARD RBF, so the task lengthscale
   plays the part of the task correlation) with ``Standardize``.
 
@@ -38,14 +49,46 @@ import torch
 from botorch.exceptions.warnings import InputDataWarning
 from botorch.fit import fit_gpytorch_mll
 from botorch.models import MultiTaskGP, SingleTaskGP
+from botorch.models.kernels.positive_index import PositiveIndexKernel
 from botorch.models.model import Model
 from botorch.models.transforms.outcome import Standardize
+from botorch.models.utils.priors import BetaPrior
+from gpytorch.means import ConstantMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from torch import Tensor
 
-__all__ = ["FitResult", "build_model", "fit_model", "get_hyperparameters"]
+__all__ = [
+    "TASK_MODELS",
+    "CorrelationIndexKernel",
+    "FitResult",
+    "build_model",
+    "fit_model",
+    "get_hyperparameters",
+]
 
 Hyperparameters = dict[str, Any]
+
+#: The surrogates of a finite H (see the module doc); the first is the default.
+TASK_MODELS: tuple[str, ...] = ("correlation", "botorch")
+
+
+class CorrelationIndexKernel(PositiveIndexKernel):
+    r"""Positive task correlations with unit task variances.
+
+    .. math::
+        k(i, j) = \frac{B_{ij}}{\sqrt{B_{ii} B_{jj}}}, \quad
+        B = C C^\top + \mathrm{diag}(v),
+
+    with ``PositiveIndexKernel``'s positive factor ``C`` and diagonal ``v``; its prior
+    on the correlations applies as it is. Every task has the same prior variance, so
+    no task's posterior can collapse to σ = 0 for want of data.
+    """
+
+    def _eval_covar_matrix(self) -> Tensor:
+        cf = self.covar_factor
+        covar = cf @ cf.transpose(-1, -2) + torch.diag_embed(self.var)
+        d = covar.diagonal(dim1=-1, dim2=-2).sqrt()
+        return covar / (d.unsqueeze(-1) * d.unsqueeze(-2))
 
 
 @dataclass
@@ -66,7 +109,11 @@ class FitResult:
 
 
 def build_model(
-    train_X: Tensor, train_Y: Tensor, n_tasks: int | None, rank: int
+    train_X: Tensor,
+    train_Y: Tensor,
+    n_tasks: int | None,
+    rank: int,
+    task_model: str = "correlation",
 ) -> Model:
     """An unfitted surrogate.
 
@@ -75,16 +122,37 @@ def build_model(
         train_Y: ``n x 1`` float64 scores.
         n_tasks: The number of tasks of a finite H, or ``None`` for an interval.
         rank: The rank of the task covariance (finite H only).
+        task_model: One of :data:`TASK_MODELS` (finite H only).
     """
+    if task_model not in TASK_MODELS:
+        raise ValueError(f"task_model must be one of {TASK_MODELS}, got {task_model!r}")
     if n_tasks is None:
         return SingleTaskGP(train_X, train_Y, outcome_transform=Standardize(m=1))
-    return MultiTaskGP(
+    rank = min(rank, n_tasks)
+    if task_model == "botorch":
+        return MultiTaskGP(
+            train_X,
+            train_Y,
+            task_feature=-1,
+            rank=rank,
+            all_tasks=list(range(n_tasks)),
+        )
+    model = MultiTaskGP(
         train_X,
         train_Y,
         task_feature=-1,
-        rank=min(rank, n_tasks),
+        rank=rank,
         all_tasks=list(range(n_tasks)),
+        mean_module=ConstantMean(),
     )
+    data_kernel, task_kernel = model.covar_module.kernels
+    model.covar_module = data_kernel * CorrelationIndexKernel(
+        num_tasks=n_tasks,
+        rank=rank,
+        task_prior=BetaPrior(concentration1=2.5, concentration0=1.5),
+        active_dims=task_kernel.active_dims,
+    )
+    return model.to(train_X)
 
 
 def get_hyperparameters(model: Model) -> Hyperparameters:
@@ -120,11 +188,12 @@ def fit_model(
     *,
     maxiter: int,
     init: Hyperparameters | None = None,
+    task_model: str = "correlation",
 ) -> FitResult:
     """Fit a surrogate by maximising the marginal likelihood, capped at ``maxiter``.
 
     Args:
-        train_X, train_Y, n_tasks, rank: See :func:`build_model`.
+        train_X, train_Y, n_tasks, rank, task_model: See :func:`build_model`.
         maxiter: L-BFGS-B iteration cap.
         init: Hyperparameters to start from (a warm start); ``None`` starts from the
             model's own initialisation (seeded by the caller's torch generator).
@@ -138,7 +207,7 @@ def fit_model(
         warnings.filterwarnings(
             "ignore", message="Sparse invariant checks", category=UserWarning
         )
-        model = build_model(train_X, train_Y, n_tasks, rank)
+        model = build_model(train_X, train_Y, n_tasks, rank, task_model)
         if init is not None:
             _set_hyperparameters(model, init)
         mll = ExactMarginalLogLikelihood(model.likelihood, model)
@@ -157,6 +226,7 @@ def rebuild_model(
     n_tasks: int | None,
     rank: int,
     params: Hyperparameters,
+    task_model: str = "correlation",
 ) -> Model:
     """The model a fit produced, from its data and saved hyperparameters (no fit).
 
@@ -165,7 +235,7 @@ def rebuild_model(
     """
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", InputDataWarning)
-        model = build_model(train_X, train_Y, n_tasks, rank)
+        model = build_model(train_X, train_Y, n_tasks, rank, task_model)
     _set_hyperparameters(model, params)
     model.eval()
     return model
