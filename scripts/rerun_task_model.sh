@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Table I's MTBO rows on Catch and VPush run again with the surrogate MTBO now uses by
+# default (task_model="correlation"), beside the committed runs, which used BoTorch's
+# MultiTaskGP default (pre-registration 2026-12-24_mtbo_task_model.md): seeds 0-4,
+# the committed policies. Resumable: kill and rerun at any time.
+set -eu
+cd "$(dirname "$0")/.."
+root=results/task_model
+for env in Catch VPush; do
+  for variant in rob1-pert1 rob0-pert1; do
+    for seed in 0 1 2 3 4; do
+      # The policies are the committed ones (copied, not committed twice).
+      src=results/fig5/$env/$variant/seed$seed
+      dst=$root/fig5/$env/$variant/seed$seed
+      mkdir -p "$dst"
+      cp "$src/policy.pt" "$src/unit.json" "$src/progress.csv" "$dst/"
+    done
+  done
+done
+for env in Catch VPush; do
+  .venv/bin/codesign experiment table1 --preset paper --env "$env" \
+    --seeds 0 1 2 3 4 --rows mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 \
+    --root "$root" --workers "${WORKERS:-2}" --quiet
+done
