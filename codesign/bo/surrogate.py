@@ -24,11 +24,11 @@ well-conditioned unit box too.
   BoTorch's own (``task_model="botorch"``) gives each task its constant mean and a
   free variance relative to task 0. There, a task seen once is fitted with its mean
   at that one score and its variance driven to 0: its posterior is flat with σ = 0,
-  so a UCB never picks that task again (with the default initial design, one pair a
-  task, MTBO sampled task 0 at 49 of 50 iterations on Catch and VPush) and ρ_β for
-  β < 1 reads a constant for it. Runs recorded without a ``task_model`` in their
-  config used ``"botorch"``. Measured on synthetic problems
-  (``benchmarks/bo_regret.py --compare-task-models``).
+  so a UCB never picks that task again, and ρ_β for β < 1 reads a constant for it.
+  With the default initial design, one pair a task, one task got 49 of the 50 pairs
+  in 7 of the 10 committed Catch and VPush runs of MTBO (w < 1, β = 1). Runs
+  recorded without a ``task_model`` in their config used ``"botorch"``. Measured on
+  synthetic problems (``benchmarks/bo_regret.py --compare-task-models``).
 * Interval H: ``SingleTaskGP`` over the joint input (ARD RBF, so the task lengthscale
   plays the part of the task correlation) with ``Standardize``.
 

@@ -56,7 +56,7 @@ def test_a_task_seen_once_keeps_its_uncertainty() -> None:
     """The default surrogate leaves task 1, seen once, far more uncertain than task
     0 (fitted correlation about 0.7); BoTorch's MultiTaskGP default collapses it to
     σ = 0 (its mean sits at the one score and its variance is fitted to 0), which
-    is why MTBO with it sampled task 0 at 49 of 50 iterations on Catch and VPush."""
+    is why one task got 49 of the 50 pairs in 7 of 10 committed MTBO runs."""
 
     from codesign.bo.surrogate import fit_model
 
