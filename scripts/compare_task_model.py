@@ -1,0 +1,179 @@
+"""Table I's MTBO rows with the fixed surrogate against the old one (Catch, VPush).
+
+Reads the runs of ``scripts/rerun_task_model.sh`` (``results/task_model/``, MTBO with
+``task_model="correlation"``) and their baselines with BoTorch's ``MultiTaskGP``
+default: Catch's rerun on the same kernels (``results/rerun_vm/``) and VPush's
+committed runs (``results/``). Writes ``results/task_model/comparison.json`` with
+every number of the pre-registration
+(``results/more_seeds/preregistrations/2026-12-24_mtbo_task_model.md``): per run Q_s5,
+Q_e5, the least-sampled task's share of the pairs, the model's ρ_β estimate of the
+last d* and that d*'s test success, and the wall time; the primary test, the
+secondaries and the cell means beside the paper's. Prints the same as text.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from codesign.bo import OptimizationResult
+from codesign.experiments import analysis
+from codesign.experiments.paper import PAPER_TABLE1
+
+ROOT = Path(__file__).resolve().parents[1] / "results"
+NEW = ROOT / "task_model"
+BASELINE = {"Catch": ROOT / "rerun_vm", "VPush": ROOT}
+ENVS = ("Catch", "VPush")
+ROWS = ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "mtbo_w1_b1")
+SEEDS = range(5)
+
+
+def _run(root: Path, env: str, row: str, seed: int) -> dict[str, float]:
+    """One run's numbers (it must be complete)."""
+    key = f"table1/{env}/{row}/seed{seed}"
+    result = OptimizationResult.load(root / f"{key}.json")
+    if len(result.iterations) < result.budget:
+        raise SystemExit(f"{root / key} is not complete")
+    metrics = analysis.run_metrics(result)
+    tasks = [int(t) for t in result.all_pairs()[1]]
+    n_tasks = max(2, max(tasks) + 1)
+    last = result.iterations[-1]
+    unit = json.loads((root / f"{key}.unit.json").read_text())
+    return {
+        "q_s5": float(metrics.q_s5),
+        "q_e5": float(metrics.q_e5),
+        "least_task_share": min(tasks.count(h) for h in range(n_tasks)) / len(tasks),
+        "rho_estimate": float(last.best_value),
+        "test_success": float(last.test_success),
+        "wall_time_s": float(unit.get("wall_time_s", float("nan"))),
+        "task_model": str(result.config.get("task_model", "botorch")),
+    }
+
+
+def _t(values: list[float]) -> dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    res = stats.ttest_1samp(a, 0.0)
+    return {
+        "n": int(a.size),
+        "mean": float(a.mean()),
+        "std": float(a.std(ddof=1)),
+        "t": float(res.statistic),
+        "p": float(res.pvalue),
+    }
+
+
+def main() -> int:
+    runs = []
+    for env in ENVS:
+        for row in ROWS:
+            for seed in SEEDS:
+                new = _run(NEW, env, row, seed)
+                old = _run(BASELINE[env], env, row, seed)
+                if new["task_model"] != "correlation" or old["task_model"] != "botorch":
+                    raise SystemExit(f"{env} {row} {seed}: unexpected task models")
+                runs.append(
+                    {"env": env, "row": row, "seed": seed, "new": new, "old": old}
+                )
+
+    def delta(metric: str, env: str | None = None) -> list[float]:
+        """Per (env, seed): the mean over the three rows of new minus old."""
+        out = []
+        for e in ENVS if env is None else (env,):
+            for seed in SEEDS:
+                d = [
+                    r["new"][metric] - r["old"][metric]
+                    for r in runs
+                    if r["env"] == e and r["seed"] == seed
+                ]
+                out.append(float(np.mean(d)))
+        return out
+
+    shares = [r["new"]["least_task_share"] - r["old"]["least_task_share"] for r in runs]
+    report = {
+        "primary_q_e5": _t(delta("q_e5")),
+        "secondary_least_task_share": {
+            "new_mean": float(np.mean([r["new"]["least_task_share"] for r in runs])),
+            "old_mean": float(np.mean([r["old"]["least_task_share"] for r in runs])),
+            **_t(shares),
+        },
+        "secondary_q_s5": _t(delta("q_s5")),
+        "secondary_q_e5_per_env": {env: _t(delta("q_e5", env)) for env in ENVS},
+    }
+    cells = []
+    for env in ENVS:
+        for row in ROWS:
+            paper = PAPER_TABLE1[row][env]
+            for metric, (p_mean, p_std) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
+                vals = {
+                    side: [
+                        r[side][metric]
+                        for r in runs
+                        if r["env"] == env and r["row"] == row
+                    ]
+                    for side in ("new", "old")
+                }
+                cells.append(
+                    {
+                        "env": env,
+                        "row": row,
+                        "metric": metric,
+                        "paper": p_mean,
+                        "paper_std": p_std,
+                        **{f"{s}_mean": float(np.mean(v)) for s, v in vals.items()},
+                        **{
+                            f"{s}_std": float(np.std(v, ddof=1))
+                            for s, v in vals.items()
+                        },
+                    }
+                )
+    for side in ("new", "old"):
+        report[f"cells_at_or_above_paper_{side}"] = sum(
+            round(c[f"{side}_mean"], 10) >= c["paper"] for c in cells
+        )
+    report["cells"] = cells
+    report["runs"] = runs
+    (NEW / "comparison.json").write_text(json.dumps(report, indent=1) + "\n")
+
+    p = report["primary_q_e5"]
+    print(
+        f"primary: Q_e5 new - old, per (env, seed) over the three rows: "
+        f"{p['mean']:+.4f} (std {p['std']:.4f}, n {p['n']}), t {p['t']:.2f}, "
+        f"p {p['p']:.4f}"
+    )
+    s = report["secondary_least_task_share"]
+    print(
+        f"least-sampled task's share of the pairs: new {s['new_mean']:.3f}, old "
+        f"{s['old_mean']:.3f}; paired over 30 runs {s['mean']:+.3f}, p {s['p']:.2g}"
+    )
+    q = report["secondary_q_s5"]
+    print(f"Q_s5 new - old: {q['mean']:+.4f}, p {q['p']:.4f}")
+    for env, e in report["secondary_q_e5_per_env"].items():
+        print(f"Q_e5 new - old on {env}: {e['mean']:+.4f}, p {e['p']:.4f}")
+    print(f"{'env':6s} {'row':13s} {'':5s} {'paper':>6s} {'old':>6s} {'new':>6s}")
+    for c in cells:
+        print(
+            f"{c['env']:6s} {c['row']:13s} {c['metric']:5s} {c['paper']:6.2f} "
+            f"{c['old_mean']:6.3f} {c['new_mean']:6.3f}"
+        )
+    print(
+        f"cells at or above the paper: new {report['cells_at_or_above_paper_new']}, "
+        f"old {report['cells_at_or_above_paper_old']} of {len(cells)}"
+    )
+    for r in runs:
+        n, o = r["new"], r["old"]
+        print(
+            f"{r['env']:6s} {r['row']:13s} seed {r['seed']}: least task "
+            f"{o['least_task_share']:.2f} -> {n['least_task_share']:.2f}; rho estimate "
+            f"{n['rho_estimate']:.3f} vs test {n['test_success']:.2f} (old "
+            f"{o['rho_estimate']:.3f} vs {o['test_success']:.2f}); wall "
+            f"{n['wall_time_s']:.0f} s (old {o['wall_time_s']:.0f} s)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
