@@ -9,6 +9,10 @@ every number of the pre-registration
 Q_e5, the least-sampled task's share of the pairs, the model's ρ_β estimate of the
 last d* and that d*'s test success, and the wall time; the primary test, the
 secondaries and the cell means beside the paper's. Prints the same as text.
+
+``--ten-seeds``: the extension to seeds 5-9 (pre-registration
+``2026-12-24_mtbo_task_model_ten_seeds.md``), against ``results/more_seeds``; writes
+``results/task_model/comparison_ten_seeds.json``.
 """
 
 from __future__ import annotations
@@ -175,5 +179,99 @@ def main() -> int:
     return 0
 
 
+TEN_OLD = (ROOT, ROOT / "more_seeds")  # seeds 0-4 and 5-9 with the old surrogate
+
+
+def _cells(per_side: dict[str, list[dict]], env: str, row: str) -> list[dict]:
+    paper = PAPER_TABLE1[row][env]
+    out = []
+    for metric, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
+        cell = {"env": env, "row": row, "metric": metric, "paper": p_mean}
+        for side, runs in per_side.items():
+            vals = [r[metric] for r in runs]
+            cell[f"{side}_mean"] = float(np.mean(vals))
+            cell[f"{side}_n"] = len(vals)
+        out.append(cell)
+    return out
+
+
+def ten_seeds() -> int:
+    """The ten-seed extension (2026-12-24_mtbo_task_model_ten_seeds.md)."""
+    fresh = range(5, 10)
+    runs = []
+    for env in ENVS:
+        for row in ROWS:
+            for seed in fresh:
+                new = _run(NEW, env, row, seed)
+                old = _run(ROOT / "more_seeds", env, row, seed)
+                if new["task_model"] != "correlation" or old["task_model"] != "botorch":
+                    raise SystemExit(f"{env} {row} {seed}: unexpected task models")
+                runs.append(
+                    {"env": env, "row": row, "seed": seed, "new": new, "old": old}
+                )
+    delta = [
+        float(
+            np.mean(
+                [
+                    r["new"]["q_e5"] - r["old"]["q_e5"]
+                    for r in runs
+                    if r["env"] == env and r["seed"] == seed
+                ]
+            )
+        )
+        for env in ENVS
+        for seed in fresh
+    ]
+    cells, shares = [], {"new": [], "old": []}
+    for env in ENVS:
+        for row in ROWS:
+            sides: dict[str, list[dict]] = {"new": [], "old": []}
+            for seed in range(10):
+                sides["new"].append(_run(NEW, env, row, seed))
+                sides["old"].append(_run(TEN_OLD[seed // 5], env, row, seed))
+            for side, rs in sides.items():
+                shares[side] += [r["least_task_share"] for r in rs]
+            cells += _cells(sides, env, row)
+    report = {
+        "primary_q_e5_seeds_5_9": _t(delta),
+        "least_task_share_seeds_0_9": {k: float(np.mean(v)) for k, v in shares.items()},
+        "cells_at_or_above_paper_new": sum(
+            round(c["new_mean"], 10) >= c["paper"] for c in cells
+        ),
+        "cells_at_or_above_paper_old": sum(
+            round(c["old_mean"], 10) >= c["paper"] for c in cells
+        ),
+        "cells": cells,
+        "runs_seeds_5_9": runs,
+    }
+    (NEW / "comparison_ten_seeds.json").write_text(json.dumps(report, indent=1) + "\n")
+    p = report["primary_q_e5_seeds_5_9"]
+    print(
+        f"primary (seeds 5-9): Q_e5 new - old per (env, seed) over the three rows: "
+        f"{p['mean']:+.4f} (std {p['std']:.4f}, n {p['n']}), t {p['t']:.2f}, "
+        f"p {p['p']:.4f}"
+    )
+    sh = report["least_task_share_seeds_0_9"]
+    print(
+        f"least-sampled task's share, seeds 0-9: new {sh['new']:.3f}, "
+        f"old {sh['old']:.3f}"
+    )
+    print(
+        f"{'env':6s} {'row':13s} {'':5s} {'paper':>6s} {'old':>6s} {'new':>6s}"
+        "  (10 seeds)"
+    )
+    for c in cells:
+        print(
+            f"{c['env']:6s} {c['row']:13s} {c['metric']:5s} {c['paper']:6.2f} "
+            f"{c['old_mean']:6.3f} {c['new_mean']:6.3f}"
+        )
+    print(
+        f"cells at or above the paper at ten seeds: new "
+        f"{report['cells_at_or_above_paper_new']}, old "
+        f"{report['cells_at_or_above_paper_old']} of {len(cells)}"
+    )
+    return 0
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(ten_seeds() if "--ten-seeds" in sys.argv[1:] else main())

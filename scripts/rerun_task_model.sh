@@ -6,11 +6,15 @@
 set -eu
 cd "$(dirname "$0")/.."
 root=results/task_model
+# SEEDS="5 6 7 8 9" runs the ten-seed extension (pre-registration
+# 2026-12-24_mtbo_task_model_ten_seeds.md), with the policies of results/more_seeds.
+seeds=${SEEDS:-0 1 2 3 4}
 for env in Catch VPush; do
   for variant in rob1-pert1 rob0-pert1; do
-    for seed in 0 1 2 3 4; do
+    for seed in $seeds; do
       # The policies are the committed ones (copied, not committed twice).
       src=results/fig5/$env/$variant/seed$seed
+      [ -d "$src" ] || src=results/more_seeds/fig5/$env/$variant/seed$seed
       dst=$root/fig5/$env/$variant/seed$seed
       mkdir -p "$dst"
       cp "$src/policy.pt" "$src/unit.json" "$src/progress.csv" "$dst/"
@@ -18,7 +22,8 @@ for env in Catch VPush; do
   done
 done
 for env in Catch VPush; do
+  # shellcheck disable=SC2086  # the seeds are words
   .venv/bin/codesign experiment table1 --preset paper --env "$env" \
-    --seeds 0 1 2 3 4 --rows mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 \
+    --seeds $seeds --rows mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 \
     --root "$root" --workers "${WORKERS:-2}" --quiet
 done
