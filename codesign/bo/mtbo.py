@@ -77,7 +77,10 @@ class MTBOConfig:
             linear in between). Weights act on the standardised score scale.
         lambda_rule: ``"fixed"`` uses ``lambdas`` as given; ``"count"`` (finite H)
             scales them per task by the bounded count rule
-            :func:`~codesign.bo.acquisition.count_based_lambdas`.
+            :func:`~codesign.bo.acquisition.count_based_lambdas`, so the tasks seen
+            least are explored more (equal weights would reduce Θ to plain UCB);
+            ``"auto"`` (the default) is ``"count"`` for a finite H and ``"fixed"``
+            for an interval, where ``"count"`` is refused.
         lambda_max_ratio: The count rule's bound ``r`` (weights within [λ/r, rλ]).
         task_grid_size: Tasks over which ρ_β averages and minimises for an interval
             H (``TaskSpace.grid``, ends included).
@@ -108,7 +111,7 @@ class MTBOConfig:
     rank: int = 1
     task_model: Literal["correlation", "botorch"] = "correlation"
     lambdas: float | tuple[float, ...] = 2.0
-    lambda_rule: Literal["fixed", "count"] = "fixed"
+    lambda_rule: Literal["auto", "fixed", "count"] = "auto"
     lambda_max_ratio: float = 3.0
     task_grid_size: int = 11
     fit_maxiter: int = 200
@@ -163,9 +166,10 @@ class MTBOConfig:
                 "task_search must be 'enumerate' or 'per_task', got "
                 f"{self.task_search!r}"
             )
-        if self.lambda_rule not in ("fixed", "count"):
+        if self.lambda_rule not in ("auto", "fixed", "count"):
             raise ValueError(
-                f"lambda_rule must be 'fixed' or 'count', got {self.lambda_rule!r}"
+                "lambda_rule must be 'auto', 'fixed' or 'count', got "
+                f"{self.lambda_rule!r}"
             )
         if not self.lambda_max_ratio >= 1:
             raise ValueError(
@@ -303,7 +307,7 @@ def _unit_box(width: int) -> Tensor:
 
 def _task_lambdas(config: MTBOConfig, X: Tensor, n_tasks: int) -> np.ndarray:
     lam = config.lambda_vector(n_tasks)
-    if config.lambda_rule == "count":
+    if config.lambda_rule in ("auto", "count"):
         counts = np.bincount(X[:, -1].round().long().numpy(), minlength=n_tasks)
         lam = count_based_lambdas(counts, 1.0, config.lambda_max_ratio) * lam
     return lam
@@ -476,6 +480,17 @@ def run_mtbo(
     space, task_space = problem.design_space, problem.task_space
     dim = space.dim
     n_tasks = task_space.n_tasks if task_space.is_finite else None
+    # Checked before anything is evaluated (they are read first after the initial
+    # pairs, whose rollouts would be spent by then).
+    if problem.task_space.is_finite:
+        config.lambda_vector(problem.task_space.n_tasks)
+    else:
+        config.lambda_ends()
+        if config.lambda_rule == "count":
+            raise ValueError(
+                "lambda_rule='count' needs a finite task set (it counts each task's "
+                "pairs); for a task interval use 'fixed' with lambdas=(low, high)"
+            )
     n_init = config.resolved_n_init(problem)
     init_designs, init_tasks = initial_pairs(problem, min(n_init, budget), seed)
     if task_space.is_finite:

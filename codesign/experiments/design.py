@@ -23,7 +23,6 @@ import numpy as np
 from codesign.bo import (
     METHODS,
     DesignProblem,
-    MTBOConfig,
     OptimizationResult,
     check_fraction,
     optimize,
@@ -195,7 +194,9 @@ def optimize_design(
         out_dir: Folder for ``<method>-seed<seed>.json`` (written after every
             iteration) and a plot; ``None`` saves nothing.
         resume: Continue the run saved in ``out_dir``.
-        config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``...).
+        config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``...);
+            ``None`` takes its defaults (for MTBO: the count rule for λ_h on a finite
+            H, ``lambda_rule="auto"``, the same as in an ``MTBOConfig`` you pass).
         progress: Draw a progress bar.
         deterministic: Mean policy actions (default) or sampled ones.
         n_envs: Environments the evaluator steps in lockstep.
@@ -268,10 +269,6 @@ def optimize_design(
             )
             bar.refresh()  # once an iteration (set_postfix would refresh too)
 
-    if config is None and method == "mtbo":
-        # Task-specific exploration weights (the paper's λ_h): the count rule explores
-        # the tasks seen least; equal weights would reduce Θ to plain UCB.
-        config = MTBOConfig(lambda_rule="count")
     try:
         result = optimize(
             problem,

@@ -69,7 +69,7 @@ def test_bad_seed_config_type_and_resume_without_path(finite2) -> None:
         (lambda: MTBOConfig(rank=0), "rank must be an integer >= 1"),
         (
             lambda: MTBOConfig(lambda_rule="ucb"),
-            "lambda_rule must be 'fixed' or 'count'",
+            "lambda_rule must be 'auto', 'fixed' or 'count'",
         ),
         (lambda: MTBOConfig(task_search="free"), "task_search must be 'enumerate'"),
         (
@@ -98,10 +98,44 @@ def test_configs_are_frozen() -> None:
         config.rank = 2  # type: ignore[misc]
 
 
-def test_lambdas_of_the_wrong_length_for_the_task_set(finite2) -> None:
+def test_lambdas_of_the_wrong_length_for_the_task_set(finite2, continuous) -> None:
+    # Refused before any pair is evaluated (they used to be read only after the
+    # initial pairs, whose rollouts were spent by then).
     config = MTBOConfig(lambdas=(1.0, 2.0, 3.0), n_init=2)
     with pytest.raises(ValueError, match="lambdas has 3 values but the task set has 2"):
         optimize(finite2, "mtbo", budget=3, beta=1.0, seed=0, config=config)
+    assert finite2.rollouts_used == 0
+    with pytest.raises(ValueError, match="one value or two end values, got 3"):
+        optimize(continuous, "mtbo", budget=4, beta=1.0, seed=0, config=config)
+    # The count rule counts each task's pairs: an interval has none to count (it used
+    # to be ignored there while the run's config said "count").
+    with pytest.raises(ValueError, match="lambda_rule='count' needs a finite task"):
+        optimize(
+            continuous,
+            "mtbo",
+            budget=4,
+            beta=1.0,
+            seed=0,
+            config=MTBOConfig(lambda_rule="count"),
+        )
+    assert continuous.rollouts_used == 0
+
+
+def test_auto_lambda_rule_is_count_on_a_finite_h_and_fixed_on_an_interval(
+    finite2, continuous, fast_mtbo
+) -> None:
+    """So that a config with one knob changed keeps the count rule optimize_design
+    used by default (a passed MTBOConfig used to fall back to equal weights)."""
+    from dataclasses import replace
+
+    def history(problem, rule):  # type: ignore[no-untyped-def]
+        config = replace(fast_mtbo, lambda_rule=rule)
+        result = optimize(problem, "mtbo", budget=5, beta=1.0, seed=3, config=config)
+        return result.comparable()
+
+    assert MTBOConfig().lambda_rule == "auto"
+    assert history(finite2, "auto") == history(finite2, "count")
+    assert history(continuous, "auto") == history(continuous, "fixed")
 
 
 def test_import_boundary_no_simulator_no_rl() -> None:
