@@ -220,10 +220,22 @@ def _load_policy(checkpoint: str) -> Any:
     """A checkpoint file, or an env name for its shipped policy."""
     from codesign.policy import UniversalPolicy
 
-    source = Path(checkpoint)
+    source = Path(checkpoint).expanduser()
+    if source.is_dir():  # a training folder: its final policy
+        if not (source / "policy.pt").is_file():
+            raise SystemExit(f"no policy.pt in the folder {str(source)!r}")
+        source = source / "policy.pt"
     if source.exists():
-        return UniversalPolicy.load(source)
-    if source.suffix in (".pt", ".pth"):
+        try:
+            return UniversalPolicy.load(source)
+        except ImportError as exc:  # a custom env's module (docs/extending.md)
+            raise SystemExit(
+                f"{source}: its environment's module cannot be imported ({exc}); run "
+                "from the folder that holds it, or put it on PYTHONPATH"
+            ) from None
+    if source.suffix in (".pt", ".pth") or checkpoint.startswith(
+        ("/", "./", "../", "~")
+    ):
         raise SystemExit(f"no checkpoint file {str(source)!r}")
     return UniversalPolicy.pretrained(resolve_env_id(checkpoint))
 
@@ -353,9 +365,15 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     if args.resume and args.overwrite:
         raise ValueError("--resume and --overwrite exclude each other")
     if saved.exists() and not (args.resume or args.overwrite):
+        holds = _saved_run(saved)
+        if holds.startswith("a file that is not"):  # nothing to resume
+            raise ValueError(
+                f"{saved} already holds {holds}; pass --overwrite to replace it, or "
+                "another --out"
+            )
         raise ValueError(
-            f"{saved} already holds {_saved_run(saved)}; pass --resume to continue "
-            "it (a complete run is only reloaded), or --overwrite to start again"
+            f"{saved} already holds {holds}; pass --resume to continue it (a "
+            "complete run is only reloaded), or --overwrite to start again"
         )
     try:
         result = optimize_design(

@@ -153,6 +153,12 @@ def test_train_smoke_then_evaluate(tmp_path: Path) -> None:
     score = json.loads(ev.stdout[ev.stdout.index("{") :])
     assert score["n_rollouts"] == 3 and 0.0 <= score["score"] <= 1.0
     assert score["env_id"] == "codesign/VPush-v0"
+    # the training folder stands for its policy.pt
+    args = ("--design", "1.0", "--task", "square", "--n", "3", "--w", "0.5")
+    folder = run("evaluate", str(out), *args)
+    assert folder.returncode == 0, folder.stderr[-2000:]
+    again = json.loads(folder.stdout[folder.stdout.index("{") :])
+    assert again["score"] == score["score"]
     # Two processes share the rollouts and give the same score, sampled actions too.
     args = ("--design", "1.0", "--task", "square", "--n", "6", "--stochastic")
     one = run("evaluate", str(out / "policy.pt"), *args)
@@ -230,6 +236,11 @@ def test_evaluate_names_a_missing_checkpoint_or_policy(tmp_path: Path) -> None:
     assert res.returncode != 0 and "no checkpoint file" in res.stderr
     res = run("evaluate", "my/VPush-v0", "--design", "1.0")
     assert res.returncode != 0 and "no environment is registered" in res.stderr
+    # a path is not taken for an env id, and a folder needs its policy.pt
+    res = run("evaluate", "/no/such/folder", "--design", "1.0")
+    assert "no checkpoint file '/no/such/folder'" in res.stderr
+    res = run("evaluate", str(tmp_path), "--design", "1.0")
+    assert res.returncode != 0 and "no policy.pt in the folder" in res.stderr
 
 
 def test_record_renders_the_rollout_evaluate_scores(tmp_path: Path) -> None:
@@ -313,6 +324,19 @@ def test_optimize_refuses_a_saved_run_unless_told_and_says_so_on_ctrl_c(
     assert run(*small, "--overwrite").returncode == 0
     both = run(*small, "--resume", "--overwrite")
     assert both.returncode == 2 and "exclude each other" in both.stderr
+    # with a smaller budget the saved run is not cut short (it used to be returned
+    # and plotted with 1 iteration while the file kept 2)
+    fewer = run(
+        *args, "--budget", "1", "--n-rollouts", "2", "--test-rollouts", "2", "--resume"
+    )
+    assert fewer.returncode == 2 and "it holds 2 iterations" in fewer.stderr
+    # a file that is no run cannot be resumed: the advice is --overwrite
+    junk = tmp_path / "junk"
+    junk.mkdir()
+    (junk / "mtbo-seed0.json").write_text("{not json")
+    refused = run("optimize", "VPush", "--out", str(junk), "--quiet", "--budget", "1")
+    assert refused.returncode == 2 and "not an optimiser run" in refused.stderr
+    assert "--overwrite" in refused.stderr and "--resume" not in refused.stderr
     # Ctrl-C after the first iterations are saved: no traceback, what was kept, how
     # to go on.
     saved = tmp_path / "mtbo-seed0.json"

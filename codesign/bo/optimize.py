@@ -61,9 +61,17 @@ ConfigT = MTBOConfig | BOConfig | GAConfig | RandomSearchConfig
 
 
 def _resume_mismatch(saved: OptimizationResult, fresh: OptimizationResult) -> list[str]:
+    """What differs, with the differing keys of a config or a problem:
+    ``["beta", "config (task_model)"]``."""
     diffs = []
     for name in ("method", "seed", "beta", "config", "problem"):
-        if getattr(saved, name) != getattr(fresh, name):
+        a, b = getattr(saved, name), getattr(fresh, name)
+        if a == b:
+            continue
+        if isinstance(a, dict) and isinstance(b, dict):
+            keys = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+            diffs.append(f"{name} ({', '.join(keys)})")
+        else:
             diffs.append(name)
     return diffs
 
@@ -91,7 +99,8 @@ def optimize(
         seed: Non-negative integer; every random draw of the run derives from it.
         out_path: JSON file written after every iteration (``None``: not saved).
         resume: Continue the run saved at ``out_path`` (must match method, seed, β,
-            config and problem); starts afresh if the file does not exist.
+            config and problem, and hold no more than ``budget`` iterations); starts
+            afresh if the file does not exist.
         config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``,
             ``RandomSearchConfig``); ``None`` uses its defaults.
         callback: Called as ``callback(record, result)`` after every iteration (e.g.
@@ -154,11 +163,17 @@ def optimize(
             diffs = _resume_mismatch(saved, result)
             if diffs:
                 raise ValueError(
-                    f"cannot resume {path}: its {', '.join(diffs)} differ from this "
-                    "call's; pass the same arguments, or resume=False to start afresh"
+                    f"cannot resume {path}: its {'; '.join(diffs)} differ from this "
+                    "call's; pass the same arguments, or start afresh (resume=False; "
+                    "--overwrite in the CLI)"
+                )
+            if len(saved.iterations) > budget:
+                raise ValueError(
+                    f"cannot resume {path} with budget {budget}: it holds "
+                    f"{len(saved.iterations)} iterations; pass a budget of at least "
+                    "that, or load it (OptimizationResult.load) to read a part"
                 )
             saved.budget = budget
-            saved.iterations = saved.iterations[:budget]
             result = saved
             logger.info("resuming %s at iteration %d", path, len(result.iterations))
             if len(result.iterations) < budget:

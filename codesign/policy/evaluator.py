@@ -192,6 +192,7 @@ class PolicyEvaluator:
             policy = UniversalPolicy.load(policy, env_id=env_id)
         self.env_id = env_id or policy.env_id
         if not same_env(policy.env_id, self.env_id):
+            env_class(self.env_id)  # an id nothing registers: say so first
             raise ValueError(
                 f"the policy was trained on {policy.env_id!r}, not {self.env_id!r}; "
                 f"pass a policy for {self.env_id!r}"

@@ -186,6 +186,22 @@ def test_resume_refuses_a_different_run(fast_mtbo, finite2, tmp_path) -> None:
         optimize(
             finite2, "random", budget=3, beta=1.0, seed=0, out_path=path, resume=True
         )
+    # the message names the config's differing fields
+    with pytest.raises(ValueError, match=r"config \(mutation_rate\) differ"):
+        optimize(
+            finite2,
+            "ga",
+            budget=3,
+            beta=1.0,
+            seed=0,
+            out_path=path,
+            resume=True,
+            config=GAConfig(mutation_rate=0.5),
+        )
+    # a smaller budget than the saved run's iterations is refused (it used to return
+    # the first iterations while the file kept them all)
+    with pytest.raises(ValueError, match="with budget 1: it holds 2 iterations"):
+        optimize(finite2, "ga", budget=1, beta=1.0, seed=0, out_path=path, resume=True)
 
 
 def _regret_at(result, problem, beta: float, evaluations: int) -> float:

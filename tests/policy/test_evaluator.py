@@ -146,6 +146,8 @@ def test_bad_arguments(policy: UniversalPolicy) -> None:
             PolicyEvaluator(policy, seed=seed)  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="trained on 'codesign/VPush-v0'"):
         PolicyEvaluator(policy, env_id="codesign/Catch-v0")
+    with pytest.raises(ValueError, match="no environment is registered as 'Nope'"):
+        PolicyEvaluator(policy, env_id="Nope")
     ev = PolicyEvaluator(policy, n_rollouts=1)
     with pytest.raises(ValueError, match=r"alpha3|bounds"):
         ev.evaluate([([5.0], 0)])
