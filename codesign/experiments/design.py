@@ -87,8 +87,14 @@ class PolicyDesignProblem(DesignProblem):
 
     def __init__(self, evaluator: PolicyEvaluator, *, test_rollouts: int = 25) -> None:
         super().__init__(rollouts_per_pair=evaluator.n_rollouts, w=evaluator.w)
-        if test_rollouts < 1:
-            raise ValueError(f"test_rollouts must be >= 1, got {test_rollouts}")
+        if (
+            isinstance(test_rollouts, bool)
+            or not isinstance(test_rollouts, int | np.integer)
+            or test_rollouts < 1
+        ):
+            raise ValueError(
+                f"test_rollouts must be an integer >= 1, got {test_rollouts!r}"
+            )
         self.evaluator = evaluator
         self.design_space = evaluator.design_space
         self.task_space = evaluator.task_space

@@ -25,7 +25,8 @@ class PPOConfig:
     taken for its full id)."""
 
     total_frames: int = 5_000_000
-    """Environment steps (frames) to train for."""
+    """Environment steps (frames) to train for, rounded up to whole batches of
+    ``n_envs x frames_per_env``."""
 
     seed: int = 0
     """The one integer seed, split with ``SeedSequence`` into env, torch, init seeds."""

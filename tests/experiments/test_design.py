@@ -139,7 +139,8 @@ def test_ga_and_bo_charge_every_task() -> None:
         ({"n_workers": 0}, "n_workers must be an integer >= 1"),
         # 0 is refused, not taken for "the default" (it used to be: `or`)
         ({"n_rollouts": 0}, "n_rollouts must be an integer >= 1"),
-        ({"test_rollouts": 0}, "test_rollouts must be >= 1"),
+        ({"test_rollouts": 0}, "test_rollouts must be an integer >= 1"),
+        ({"test_rollouts": 2.5}, "test_rollouts must be an integer >= 1"),
     ],
 )
 def test_bad_input(kwargs: dict, match: str, tmp_path: Path) -> None:
