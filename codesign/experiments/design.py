@@ -23,7 +23,6 @@ import numpy as np
 from codesign.bo import (
     METHODS,
     DesignProblem,
-    MTBOConfig,
     OptimizationResult,
     check_fraction,
     optimize,
@@ -88,8 +87,14 @@ class PolicyDesignProblem(DesignProblem):
 
     def __init__(self, evaluator: PolicyEvaluator, *, test_rollouts: int = 25) -> None:
         super().__init__(rollouts_per_pair=evaluator.n_rollouts, w=evaluator.w)
-        if test_rollouts < 1:
-            raise ValueError(f"test_rollouts must be >= 1, got {test_rollouts}")
+        if (
+            isinstance(test_rollouts, bool)
+            or not isinstance(test_rollouts, int | np.integer)
+            or test_rollouts < 1
+        ):
+            raise ValueError(
+                f"test_rollouts must be an integer >= 1, got {test_rollouts!r}"
+            )
         self.evaluator = evaluator
         self.design_space = evaluator.design_space
         self.task_space = evaluator.task_space
@@ -195,7 +200,9 @@ def optimize_design(
         out_dir: Folder for ``<method>-seed<seed>.json`` (written after every
             iteration) and a plot; ``None`` saves nothing.
         resume: Continue the run saved in ``out_dir``.
-        config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``...).
+        config: The method's config (``MTBOConfig``, ``BOConfig``, ``GAConfig``...);
+            ``None`` takes its defaults (for MTBO: the count rule for λ_h on a finite
+            H, ``lambda_rule="auto"``, the same as in an ``MTBOConfig`` you pass).
         progress: Draw a progress bar.
         deterministic: Mean policy actions (default) or sampled ones.
         n_envs: Environments the evaluator steps in lockstep.
@@ -268,10 +275,6 @@ def optimize_design(
             )
             bar.refresh()  # once an iteration (set_postfix would refresh too)
 
-    if config is None and method == "mtbo":
-        # Task-specific exploration weights (the paper's λ_h): the count rule explores
-        # the tasks seen least; equal weights would reduce Θ to plain UCB.
-        config = MTBOConfig(lambda_rule="count")
     try:
         result = optimize(
             problem,
