@@ -10,6 +10,9 @@ Q_e5, the least-sampled task's share of the pairs, the model's ρ_β estimate of
 last d* and that d*'s test success, and the wall time; the primary test, the
 secondaries and the cell means beside the paper's. Prints the same as text.
 
+``--panda``: Panda UPush's MTBO rows against the committed runs (pre-registration
+``2026-12-24_mtbo_task_model_panda.md``); writes ``comparison_panda.json``.
+
 ``--ten-seeds``: the extension to seeds 5-9 (pre-registration
 ``2026-12-24_mtbo_task_model_ten_seeds.md``), against ``results/more_seeds``; writes
 ``results/task_model/comparison_ten_seeds.json``.
@@ -25,12 +28,13 @@ import numpy as np
 from scipy import stats
 
 from codesign.bo import OptimizationResult
+from codesign.envs import env_class
 from codesign.experiments import analysis
 from codesign.experiments.paper import PAPER_TABLE1
 
 ROOT = Path(__file__).resolve().parents[1] / "results"
 NEW = ROOT / "task_model"
-BASELINE = {"Catch": ROOT / "rerun_vm", "VPush": ROOT}
+BASELINE = {"Catch": ROOT / "rerun_vm", "VPush": ROOT, "PandaUPush": ROOT}
 ENVS = ("Catch", "VPush")
 ROWS = ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "mtbo_w1_b1")
 SEEDS = range(5)
@@ -44,7 +48,7 @@ def _run(root: Path, env: str, row: str, seed: int) -> dict[str, float]:
         raise SystemExit(f"{root / key} is not complete")
     metrics = analysis.run_metrics(result)
     tasks = [int(t) for t in result.all_pairs()[1]]
-    n_tasks = max(2, max(tasks) + 1)
+    n_tasks = env_class(f"codesign/{env}-v0").task_space.n_tasks
     last = result.iterations[-1]
     unit = json.loads((root / f"{key}.unit.json").read_text())
     return {
@@ -70,9 +74,9 @@ def _t(values: list[float]) -> dict[str, float]:
     }
 
 
-def main() -> int:
+def main(envs: tuple[str, ...] = ENVS, out: str = "comparison.json") -> int:
     runs = []
-    for env in ENVS:
+    for env in envs:
         for row in ROWS:
             for seed in SEEDS:
                 new = _run(NEW, env, row, seed)
@@ -86,7 +90,7 @@ def main() -> int:
     def delta(metric: str, env: str | None = None) -> list[float]:
         """Per (env, seed): the mean over the three rows of new minus old."""
         out = []
-        for e in ENVS if env is None else (env,):
+        for e in envs if env is None else (env,):
             for seed in SEEDS:
                 d = [
                     r["new"][metric] - r["old"][metric]
@@ -105,10 +109,10 @@ def main() -> int:
             **_t(shares),
         },
         "secondary_q_s5": _t(delta("q_s5")),
-        "secondary_q_e5_per_env": {env: _t(delta("q_e5", env)) for env in ENVS},
+        "secondary_q_e5_per_env": {env: _t(delta("q_e5", env)) for env in envs},
     }
     cells = []
-    for env in ENVS:
+    for env in envs:
         for row in ROWS:
             paper = PAPER_TABLE1[row][env]
             for metric, (p_mean, p_std) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
@@ -140,7 +144,7 @@ def main() -> int:
         )
     report["cells"] = cells
     report["runs"] = runs
-    (NEW / "comparison.json").write_text(json.dumps(report, indent=1) + "\n")
+    (NEW / out).write_text(json.dumps(report, indent=1) + "\n")
 
     p = report["primary_q_e5"]
     print(
@@ -151,7 +155,8 @@ def main() -> int:
     s = report["secondary_least_task_share"]
     print(
         f"least-sampled task's share of the pairs: new {s['new_mean']:.3f}, old "
-        f"{s['old_mean']:.3f}; paired over 30 runs {s['mean']:+.3f}, p {s['p']:.2g}"
+        f"{s['old_mean']:.3f}; paired over {s['n']} runs {s['mean']:+.3f}, "
+        f"p {s['p']:.2g}"
     )
     q = report["secondary_q_s5"]
     print(f"Q_s5 new - old: {q['mean']:+.4f}, p {q['p']:.4f}")
@@ -274,4 +279,8 @@ def ten_seeds() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(ten_seeds() if "--ten-seeds" in sys.argv[1:] else main())
+    if "--ten-seeds" in sys.argv[1:]:
+        sys.exit(ten_seeds())
+    if "--panda" in sys.argv[1:]:  # 2026-12-24_mtbo_task_model_panda.md
+        sys.exit(main(("PandaUPush",), "comparison_panda.json"))
+    sys.exit(main())

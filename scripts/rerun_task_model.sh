@@ -9,7 +9,10 @@ root=results/task_model
 # SEEDS="5 6 7 8 9" runs the ten-seed extension (pre-registration
 # 2026-12-24_mtbo_task_model_ten_seeds.md), with the policies of results/more_seeds.
 seeds=${SEEDS:-0 1 2 3 4}
-for env in Catch VPush; do
+# ENVS=PandaUPush runs Panda UPush's MTBO rows (pre-registration
+# 2026-12-24_mtbo_task_model_panda.md).
+envs=${ENVS:-Catch VPush}
+for env in $envs; do
   for variant in rob1-pert1 rob0-pert1; do
     for seed in $seeds; do
       # The policies are the committed ones (copied, not committed twice).
@@ -21,7 +24,7 @@ for env in Catch VPush; do
     done
   done
 done
-for env in Catch VPush; do
+for env in $envs; do
   # shellcheck disable=SC2086  # the seeds are words
   .venv/bin/codesign experiment table1 --preset paper --env "$env" \
     --seeds $seeds --rows mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 \
