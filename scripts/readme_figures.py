@@ -4,9 +4,9 @@
 
 writes ``docs/table1_vs_paper.png``: Table I at the paper's five seeds, every cell's
 mean against the paper's (:func:`codesign.experiments.figures.plot_table1_vs_paper`).
-Catch's and VPush's MTBO cells come from the runs with the surrogate MTBO uses now
-(``results/task_model``, pre-registration 2026-12-24_mtbo_task_model.md); every other
-cell, and those with the old surrogate, from ``results``.
+The MTBO cells of Catch, VPush and Panda UPush come from the runs with the surrogate
+MTBO uses now (``results/task_model``; pre-registrations 2026-12-24_mtbo_task_model*);
+every other cell from ``results``.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Rows and envs whose cells come from the fixed surrogate's runs.
 NEW_SURROGATE = (
     ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "mtbo_w1_b1"),
-    ("codesign/Catch-v0", "codesign/VPush-v0"),
+    ("codesign/Catch-v0", "codesign/VPush-v0", "codesign/PandaUPush-v0"),
 )
 
 
 def table() -> pd.DataFrame:
-    """Table I at five seeds, Catch's and VPush's MTBO cells from results/task_model."""
+    """Table I at five seeds, the finite-H envs' MTBO cells from results/task_model."""
     rows, envs = NEW_SURROGATE
     old = analysis.table1(ROOT / "results")
     new = analysis.table1(
