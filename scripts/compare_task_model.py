@@ -13,6 +13,10 @@ secondaries and the cell means beside the paper's. Prints the same as text.
 ``--panda``: Panda UPush's MTBO rows against the committed runs (pre-registration
 ``2026-12-24_mtbo_task_model_panda.md``); writes ``comparison_panda.json``.
 
+``--claim-c``: claim (c) at 15 + 15 seeds with the fixed surrogate's MTBO runs
+(pre-registration ``2026-12-24_mtbo_task_model_claim_c.md``); writes
+``comparison_claim_c.json``.
+
 ``--ten-seeds``: the extension to seeds 5-9 (pre-registration
 ``2026-12-24_mtbo_task_model_ten_seeds.md``), against ``results/more_seeds``; writes
 ``results/task_model/comparison_ten_seeds.json``.
@@ -278,7 +282,57 @@ def ten_seeds() -> int:
     return 0
 
 
+def claim_c() -> int:
+    """Claim (c) at 15 + 15 seeds with the fixed surrogate's MTBO runs
+    (2026-12-24_mtbo_task_model_claim_c.md): MTBO (w < 1, β = 1) seeds 0-14 from
+    results/task_model against GA (w < 1) seeds 0-14 from results and
+    results/more_seeds, beside the same test with the old surrogate's MTBO runs."""
+    import tempfile
+
+    row_m, row_g = "mtbo_wlt1_b1", "ga_wlt1_b1"
+    with tempfile.TemporaryDirectory() as tmp:
+        # Two trees of links: the analysis reads several trees as one, but a seed of a
+        # row may be in only one of them.
+        first, second = Path(tmp) / "a", Path(tmp) / "b"
+        for env in ENVS:
+            for tree, row, src in (
+                (first, row_m, NEW),
+                (first, row_g, ROOT),
+                (second, row_g, ROOT / "more_seeds"),
+            ):
+                (tree / "table1" / env).mkdir(parents=True, exist_ok=True)
+                (tree / "table1" / env / row).symlink_to(src / "table1" / env / row)
+        new = analysis.claim_c([first, second], envs=[f"codesign/{e}-v0" for e in ENVS])
+    old = analysis.claim_c(
+        [ROOT, ROOT / "more_seeds"], envs=[f"codesign/{e}-v0" for e in ENVS]
+    )
+    keys = ["env", "target", "n_mtbo", "n_ga", "reached_mtbo", "reached_ga"]
+    keys += ["median_mtbo", "median_ga", "logrank_z", "logrank_p", "mwu_p"]
+    report = {
+        side: [{k: _plain(r[k]) for k in keys} for _, r in frame.iterrows()]
+        for side, frame in (("new", new), ("old", old))
+    }
+    (NEW / "comparison_claim_c.json").write_text(json.dumps(report, indent=1) + "\n")
+    for side in ("new", "old"):
+        for r in report[side]:
+            print(
+                f"{side} {r['env']:6s}: target {r['target']:.3f}, n {r['n_mtbo']} + "
+                f"{r['n_ga']}, reached {r['reached_mtbo']} / {r['reached_ga']}, median "
+                f"{r['median_mtbo']:.0f} / {r['median_ga']:.0f} rollouts, log-rank p "
+                f"{r['logrank_p']:.4f} (MWU p {r['mwu_p']:.4f})"
+            )
+    return 0
+
+
+def _plain(x: object) -> object:
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
+
+
 if __name__ == "__main__":
+    if "--claim-c" in sys.argv[1:]:
+        sys.exit(claim_c())
     if "--ten-seeds" in sys.argv[1:]:
         sys.exit(ten_seeds())
     if "--panda" in sys.argv[1:]:  # 2026-12-24_mtbo_task_model_panda.md

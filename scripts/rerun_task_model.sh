@@ -12,8 +12,12 @@ seeds=${SEEDS:-0 1 2 3 4}
 # ENVS=PandaUPush runs Panda UPush's MTBO rows (pre-registration
 # 2026-12-24_mtbo_task_model_panda.md).
 envs=${ENVS:-Catch VPush}
+# ROWS=mtbo_wlt1_b1 VARIANTS=rob1-pert1 SEEDS="10 11 12 13 14": claim (c)'s extra seeds
+# (pre-registration 2026-12-24_mtbo_task_model_claim_c.md).
+rows=${ROWS:-mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1}
+variants=${VARIANTS:-rob1-pert1 rob0-pert1}
 for env in $envs; do
-  for variant in rob1-pert1 rob0-pert1; do
+  for variant in $variants; do
     for seed in $seeds; do
       # The policies are the committed ones (copied, not committed twice).
       src=results/fig5/$env/$variant/seed$seed
@@ -27,6 +31,6 @@ done
 for env in $envs; do
   # shellcheck disable=SC2086  # the seeds are words
   .venv/bin/codesign experiment table1 --preset paper --env "$env" \
-    --seeds $seeds --rows mtbo_wlt1_b0 mtbo_wlt1_b1 mtbo_w1_b1 \
+    --seeds $seeds --rows $rows \
     --root "$root" --workers "${WORKERS:-2}" --quiet
 done
