@@ -57,18 +57,20 @@ class DesignScore(AcquisitionFunction):
     @t_batch_mode_transform(expected_q=1)  # type: ignore[arg-type]
     def forward(self, X: Tensor) -> Tensor:
         r"""Evaluate on ``(b1 x ... x bk) x 1 x D`` designs -> ``b1 x ... x bk``."""
-        self.to(X)
-        k = self.task_values.numel()
+        # The task values and β follow X (not the whole module: `self.to(X)` would
+        # cast the shared model too, say to float32 for a float32 X).
+        task_values, beta = self.task_values.to(X), self.beta.to(X)
+        k = task_values.numel()
         batch = X.shape[:-2]
         designs = X.expand(*batch, k, X.shape[-1])  # b x K x D
-        tasks = self.task_values.view(k, 1).expand(*batch, k, 1)
+        tasks = task_values.view(k, 1).expand(*batch, k, 1)
         # One marginal posterior per (design, task): b x K x 1 x (D + 1).
         pairs = torch.cat([designs, tasks], dim=-1).unsqueeze(-2)
         # Only the mean enters ρ_β: skipping the variances halves the cost.
         with skip_posterior_variances():
             posterior = self.model.posterior(pairs)
             mean = posterior.mean.squeeze(-1).squeeze(-1)  # type: ignore[attr-defined]
-        return self.beta * mean.mean(-1) + (1.0 - self.beta) * mean.amin(-1)
+        return beta * mean.mean(-1) + (1.0 - beta) * mean.amin(-1)
 
 
 def maximize_design_score(

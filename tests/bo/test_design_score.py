@@ -104,3 +104,13 @@ def test_continuous_task_grid_on_a_joint_gp() -> None:
         rho = DesignScore(model, grid, beta=0.25)(designs.unsqueeze(-2))
     expected = 0.25 * means.mean(-1) + 0.75 * means.min(-1).values
     torch.testing.assert_close(rho, expected)
+
+
+def test_a_float32_input_leaves_the_shared_model_float64() -> None:
+    """The score is evaluated on whatever dtype the optimiser passes; it used to call
+    ``self.to(X)``, which cast the model it shares with the acquisition to float32."""
+    model = _fitted_mtgp(dim=2, n_tasks=2, n=8)
+    score = DesignScore(model, torch.arange(2).double(), beta=0.5)
+    with torch.no_grad():
+        score(torch.rand(3, 1, 2, dtype=torch.float32))
+    assert {p.dtype for p in model.parameters()} == {torch.float64}
