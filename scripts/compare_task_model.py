@@ -307,7 +307,7 @@ def claim_c() -> int:
         [ROOT, ROOT / "more_seeds"], envs=[f"codesign/{e}-v0" for e in ENVS]
     )
     keys = ["env", "target", "n_mtbo", "n_ga", "reached_mtbo", "reached_ga"]
-    keys += ["median_mtbo", "median_ga", "logrank_z", "logrank_p", "mwu_p"]
+    keys += ["median_mtbo", "median_ga", "logrank_z", "logrank_p", "gehan_p"]
     report = {
         side: [{k: _plain(r[k]) for k in keys} for _, r in frame.iterrows()]
         for side, frame in (("new", new), ("old", old))
@@ -319,7 +319,7 @@ def claim_c() -> int:
                 f"{side} {r['env']:6s}: target {r['target']:.3f}, n {r['n_mtbo']} + "
                 f"{r['n_ga']}, reached {r['reached_mtbo']} / {r['reached_ga']}, median "
                 f"{r['median_mtbo']:.0f} / {r['median_ga']:.0f} rollouts, log-rank p "
-                f"{r['logrank_p']:.4f} (MWU p {r['mwu_p']:.4f})"
+                f"{r['logrank_p']:.4f} (Gehan p {r['gehan_p']:.4f})"
             )
     return 0
 

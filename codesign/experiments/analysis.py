@@ -1708,6 +1708,43 @@ def _two_sample(a: np.ndarray, b: np.ndarray, alternative: str) -> dict[str, flo
     return out
 
 
+def _gehan(
+    a: np.ndarray, a_event: np.ndarray, b: np.ndarray, b_event: np.ndarray
+) -> tuple[float, float]:
+    """Gehan's generalised Wilcoxon test of right-censored times, H1 ``a`` sooner.
+
+    A pair scores 1 for the run known to come first: one that reached its target at
+    ``t`` comes before any run still short of it at a later time (or censored at ``t``
+    itself); a pair whose order censoring hides scores 0. The statistic is the sum over
+    ``a`` of each run's (runs known to come after it) − (runs known to come before it),
+    counted over both groups (Mantel's scores), so that a label permutation
+    (:func:`_permutation`'s, exact for small groups) gives its null distribution.
+    Returns ``(statistic, one-sided p)``; NaN without runs in either group.
+    """
+    if not a.size or not b.size:
+        return math.nan, math.nan
+    t = np.concatenate([a, b])
+    event = np.concatenate([a_event, b_event]).astype(bool)
+    before = event[:, None] & (
+        (t[:, None] < t[None, :]) | ((t[:, None] == t[None, :]) & ~event[None, :])
+    )  # before[i, j]: run i is known to come before run j
+    score = before.sum(1) - before.sum(0)
+    sa, sb = score[: a.size].astype(float), score[a.size :].astype(float)
+    if np.all(score == score[0]):  # no pair ordered: nothing to test
+        return float(sa.sum()), math.nan
+    method = _permutation(a.size, b.size)
+    res = stats.permutation_test(
+        (sa, sb),
+        lambda x, y, axis: np.sum(x, axis=axis),
+        permutation_type="independent",
+        vectorized=True,
+        n_resamples=method.n_resamples,
+        rng=method.rng,
+        alternative="greater",
+    )
+    return float(res.statistic), float(res.pvalue)
+
+
 def claim_a(
     root: Roots,
     *,
@@ -2622,11 +2659,11 @@ def claim_c(
     * log-rank test (``scipy.stats.logrank``, censoring handled; ``alternative=
       "greater"``: MTBO's rate of reaching the target is higher). Asymptotic: with
       5 + 5 seeds read its p-value as approximate.
-    * Mann–Whitney U (permutation, exact for small groups) on the times with censored
-      runs at their censoring time. This understates a censored run's time; MTBO's
-      budget in rollouts is smaller than GA's, so MTBO runs are censored earlier and the
-      bias works against the claim for MTBO censoring; for GA censoring, it makes GA
-      look faster — also against the claim. Conservative either way.
+    * Gehan's generalised Wilcoxon test (:func:`_gehan`; permutation, exact for small
+      groups): a pair of runs counts only where censoring leaves their order known. It
+      replaces a Mann–Whitney U on the times with censored runs at their censoring
+      time, which counted a censored MTBO run as having reached the target then and so
+      favoured the claim (MTBO's smaller budget censors its runs earliest).
 
     Returns:
         One row per env: ``target``, ``n_mtbo``, ``n_ga``, ``reached_mtbo``,
@@ -2637,7 +2674,7 @@ def claim_c(
         ``at_first_ga`` (runs that reach the target with their first evaluation; where
         most runs of both rows do, the test compares the sizes of the first evaluations
         more than the searches), ``grid`` (the grid used, NaN for none), ``logrank_z``,
-        ``logrank_p``, ``mwu_u``, ``mwu_p``.
+        ``logrank_p``, ``gehan_w``, ``gehan_p``.
     """
     if grid is not None and grid != "ga":
         if isinstance(grid, str) or not (math.isfinite(grid) and grid > 0):
@@ -2688,8 +2725,7 @@ def claim_c(
                 alternative="greater",
             )
             rec["logrank_z"], rec["logrank_p"] = float(lr.statistic), float(lr.pvalue)
-        mw = _two_sample(tm, tg, "less")
-        rec["mwu_u"], rec["mwu_p"] = mw["mwu_u"], mw["mwu_p"]
+        rec["gehan_w"], rec["gehan_p"] = _gehan(tm, em, tg, eg)
         out.append(rec)
     return pd.DataFrame(out)
 

@@ -291,10 +291,27 @@ def test_claim_c_direction_and_censoring(tree: Path) -> None:
     assert c["times_mtbo"] == [90.0, 75.0, 180.0] and c["reached_mtbo"] == 2
     # GA: seed 0 reaches 0.9 at iteration 7 (960); seeds 1, 2 never (censored, 1440).
     assert c["times_ga"] == [960.0, 1440.0, 1440.0] and c["reached_ga"] == 1
-    assert c["mwu_p"] == pytest.approx(1 / 20)
+    # Gehan by hand: Mantel scores 75: +5, 90: +3, 180 (censored): -2 | 960: 0,
+    # 1440 (censored): -3, -3; MTBO's sum 6 is reached by 2 of the C(6, 3) = 20 splits.
+    assert c["gehan_w"] == 6.0 and c["gehan_p"] == pytest.approx(2 / 20)
     assert c["logrank_z"] > 0 and c["logrank_p"] < 0.1
     swapped = analysis.claim_c(tree, mtbo_row="ga_wlt1_b1", ga_row="mtbo_wlt1_b1")
     assert swapped.iloc[0]["logrank_z"] < 0
+
+
+def test_gehan_does_not_count_a_censored_run_as_sooner() -> None:
+    """MTBO runs that never reach the target, censored before GA's runs reach it: no
+    evidence that MTBO is sooner (the Mann–Whitney U on censoring times it replaced
+    gave p = 0.004 here). Uncensored, it is a rank-sum test: MTBO all sooner is the
+    most extreme of C(6, 3) = 20."""
+    from codesign.experiments.analysis import _gehan
+
+    censored = np.array([300.0, 310, 320, 330, 340])
+    reached = np.array([400.0, 500, 600, 700, 800])
+    w, p = _gehan(censored, np.zeros(5, bool), reached, np.ones(5, bool))
+    assert w == 0.0 and p > 0.5
+    w, p = _gehan(np.array([1.0, 2, 3]), np.ones(3), np.array([4.0, 5, 6]), np.ones(3))
+    assert w == 9.0 and p == pytest.approx(1 / 20)
 
 
 def test_claim_c_first_evaluations_and_a_grid(tree: Path, tmp_path: Path) -> None:
