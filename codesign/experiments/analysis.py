@@ -1603,7 +1603,10 @@ def paper_shortfalls(
     for q in ("q_s5", "q_e5"):
         for r in cells.itertuples(index=False):
             ours, paper = getattr(r, f"{q}_mean"), getattr(r, f"paper_{q}_mean")
-            if not ours < paper:  # NaN (no paper value) is not a shortfall either
+            # A mean equal to the paper's is not short, though its floating-point sum
+            # can land an ulp below (525 / 625 gives 0.8399999999999999); NaN (no
+            # paper value) is not a shortfall either.
+            if not ours < paper - 1e-9:
                 continue
             ours_std, paper_std = getattr(r, f"{q}_std"), getattr(r, f"paper_{q}_std")
             t = p = math.nan

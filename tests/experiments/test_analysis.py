@@ -165,6 +165,13 @@ def test_paper_shortfalls_by_hand(tree: Path) -> None:
     assert wide.loc[c.name, "welch_p"] > c["welch_p"]
     with pytest.raises(ValueError, match="paper_seeds"):
         analysis.paper_shortfalls(analysis.table1(tree), paper_seeds=1)
+    # A mean equal to the paper's is not short, even an ulp below it in floating
+    # point (525 / 625 as summed is 0.8399999999999999 against a paper's 0.84).
+    tie = analysis.table1(tree)
+    at = (tie["row"] == "mtbo_wlt1_b1") & (tie["env"] == "VPush")
+    tie.loc[at, "q_e5_mean"] = np.nextafter(0.85, 0.0)  # the paper's 0.85, an ulp below
+    short = analysis.paper_shortfalls(tie)
+    assert not ((short["row"] == "mtbo_wlt1_b1") & (short["quantity"] == "q_e5")).any()
 
 
 def test_coverage_reports_missing_partial_complete(tree: Path) -> None:
