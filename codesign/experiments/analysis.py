@@ -1722,7 +1722,8 @@ def _gehan(
     ``a`` of each run's (runs known to come after it) − (runs known to come before it),
     counted over both groups (Mantel's scores), so that a label permutation
     (:func:`_permutation`'s, exact for small groups) gives its null distribution.
-    Returns ``(statistic, one-sided p)``; NaN without runs in either group.
+    Returns ``(statistic, one-sided p)``; NaN without runs in either group, and p NaN
+    with fewer than two runs in either (as for the other two-sample tests).
     """
     if not a.size or not b.size:
         return math.nan, math.nan
@@ -1733,8 +1734,8 @@ def _gehan(
     )  # before[i, j]: run i is known to come before run j
     score = before.sum(1) - before.sum(0)
     sa, sb = score[: a.size].astype(float), score[a.size :].astype(float)
-    if np.all(score == score[0]):  # no pair ordered: nothing to test
-        return float(sa.sum()), math.nan
+    if np.all(score == score[0]) or a.size < 2 or b.size < 2:
+        return float(sa.sum()), math.nan  # nothing ordered, or no spread in a group
     method = _permutation(a.size, b.size)
     res = stats.permutation_test(
         (sa, sb),

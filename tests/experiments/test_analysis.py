@@ -319,6 +319,8 @@ def test_gehan_does_not_count_a_censored_run_as_sooner() -> None:
     assert w == 0.0 and p > 0.5
     w, p = _gehan(np.array([1.0, 2, 3]), np.ones(3), np.array([4.0, 5, 6]), np.ones(3))
     assert w == 9.0 and p == pytest.approx(1 / 20)
+    w, p = _gehan(np.array([1.0]), np.ones(1), np.array([4.0]), np.ones(1))
+    assert w == 1.0 and math.isnan(p)  # one run a side: no test
 
 
 def test_claim_c_first_evaluations_and_a_grid(tree: Path, tmp_path: Path) -> None:
