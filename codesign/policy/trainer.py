@@ -76,7 +76,10 @@ LOG_FIELDS = (
     "explained_variance",
     "lr",
 )
-_MIN_OBS_SCALE = 1e-2  # a feature that never varied in the init rollout is not blown up
+# A feature with a tiny spread in the init rollout is not blown up past 1 / this; one
+# that never varied there at all (std below _CONSTANT_STD) keeps scale 1.
+_MIN_OBS_SCALE = 1e-2
+_CONSTANT_STD = 1e-8
 
 
 @dataclass(frozen=True)
@@ -107,21 +110,30 @@ def _child_seeds(seed: int, n: int) -> list[int]:
 def _normaliser_stats(
     config: PPOConfig, seed: int
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """ObservationNorm statistics from a random-action rollout on separate envs."""
+    """ObservationNorm statistics from ``norm_init_frames`` random-action frames on
+    separate envs, finished episodes reset and continued (every frame counts, and
+    each reset draws a new design and task).
+
+    TorchRL's ``ObservationNorm.init_stats`` rolls out until the first episode ends,
+    whatever ``num_iter`` says: on Catch that was 2416 of the 8192 frames asked for,
+    all before any catch, so the features that move only once the object is in the
+    basket had std 0 and were multiplied by 100 (1 / ``_MIN_OBS_SCALE``) ever after.
+    """
     n = min(config.n_envs, 16)
     steps = max(2, math.ceil(config.norm_init_frames / n))
-    env = TransformedEnv(
-        BatchedEnv(config.env_id, n, config.env_constructor_kwargs, seed=seed),
-        ObservationNorm(in_keys=["observation"], standard_normal=True),
-    )
+    env = BatchedEnv(config.env_id, n, config.env_constructor_kwargs, seed=seed)
     try:
         torch.manual_seed(seed)
-        env.transform.init_stats(num_iter=steps, reduce_dim=(0, 1), cat_dim=1)
-        loc = env.transform.loc.detach().clone()
-        scale = env.transform.scale.detach().clone().clamp_min(_MIN_OBS_SCALE)
+        with torch.no_grad():
+            data = env.rollout(steps, break_when_any_done=False)
     finally:
         env.close()
-    return loc, scale
+    obs = data["observation"].reshape(-1, data["observation"].shape[-1])
+    obs = obs.to(torch.float32)
+    loc = obs.mean(0)
+    std = obs.std(0)
+    scale = torch.where(std < _CONSTANT_STD, torch.ones_like(std), std)
+    return loc, scale.clamp_min(_MIN_OBS_SCALE)
 
 
 def _episode_summary(

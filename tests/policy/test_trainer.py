@@ -14,6 +14,7 @@ from tensordict import TensorDict
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from codesign.envs import env_class
 from codesign.policy import (
     CheckpointError,
     UniversalPolicy,
@@ -211,6 +212,31 @@ def test_short_env_names_and_unknown_envs(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no environment is registered as 'Nope'"):
         train(PPOConfig(env_id="Nope"), tmp_path / "run", progress=False)
     assert not (tmp_path / "run").exists()
+
+
+def test_normaliser_sees_every_frame_it_is_given(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The statistics come from norm_init_frames random-action frames, finished
+    episodes reset and continued. TorchRL's init_stats stopped at the first episode end
+    (Catch: 2416 of 8192 frames, before any catch), leaving the basket-contact features
+    at std 0, which the 0.01 floor then multiplied by 100."""
+    from codesign.policy import trainer as trainer_module
+    from codesign.policy.batched_env import BatchedEnv
+
+    steps = []
+    real_step = BatchedEnv._step
+
+    def counting(self, td):  # type: ignore[no-untyped-def]
+        steps.append(1)
+        return real_step(self, td)
+
+    monkeypatch.setattr(BatchedEnv, "_step", counting)
+    config = preset("codesign/Catch-v0", "paper")
+    loc, scale = trainer_module._normaliser_stats(config, seed=123)
+    assert len(steps) * min(config.n_envs, 16) >= config.norm_init_frames
+    assert loc.shape == scale.shape == (env_class(config.env_id).obs_dim(),)
+    assert bool((scale > trainer_module._MIN_OBS_SCALE).all()), scale
 
 
 def test_refuses_other_env_and_damaged_files(smoke_run: Path, tmp_path: Path) -> None:
