@@ -114,5 +114,68 @@ def main() -> int:
     return 0
 
 
+W_LT1 = ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "bo_wlt1_b1", "ga_wlt1_b1")
+#: The runs the new ones are compared with: the package's MTBO (fixed surrogate) and
+#: BO and GA on this VM's kernels, all on the committed policies.
+OLD_TREE = {
+    "mtbo_wlt1_b0": ROOT / "task_model",
+    "mtbo_wlt1_b1": ROOT / "task_model",
+    "bo_wlt1_b1": ROOT / "rerun_vm",
+    "ga_wlt1_b1": ROOT / "rerun_vm",
+}
+
+
+def table1() -> int:
+    """Catch's w < 1 rows on the retrained policies (pre-registered, 2026-12-24)."""
+    from codesign.experiments.paper import PAPER_TABLE1
+
+    def q(root: Path, row: str) -> dict[int, dict[str, float]]:
+        per = analysis.table1_seeds(root, envs=["codesign/Catch-v0"])
+        per = per[(per["row"] == row) & per["seed"].isin(SEEDS) & per["complete"]]
+        if sorted(per["seed"]) != list(SEEDS):
+            raise SystemExit(f"{root} {row}: seeds {sorted(per['seed'])}")
+        return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
+
+    new = {row: q(NEW, row) for row in W_LT1}
+    old = {row: q(OLD_TREE[row], row) for row in W_LT1}
+    delta = {
+        m: [float(np.mean([new[r][s][m] - old[r][s][m] for r in W_LT1])) for s in SEEDS]
+        for m in ("q_e5", "q_s5")
+    }
+    cells = []
+    for row in W_LT1:
+        paper = PAPER_TABLE1[row]["Catch"]
+        for m, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
+            cells.append(
+                {
+                    "row": row,
+                    "metric": m,
+                    "paper": p_mean,
+                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
+                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
+                }
+            )
+    report = {
+        "primary_q_e5": _t(delta["q_e5"]),
+        "secondary_q_s5": _t(delta["q_s5"]),
+        "cells": cells,
+        "at_or_above_paper": {
+            side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)
+            for side in ("old", "new")
+        },
+    }
+    (NEW / "comparison_table1.json").write_text(json.dumps(report, indent=1) + "\n")
+    p, q5 = report["primary_q_e5"], report["secondary_q_s5"]
+    print(f"primary: Q_e5 new - old, 4 w < 1 rows: {p['mean']:+.4f}, p {p['p']:.4f}")
+    print(f"secondary: Q_s5 {q5['mean']:+.4f}, p {q5['p']:.4f}")
+    for c in cells:
+        print(
+            f"{c['row']:13s} {c['metric']}: paper {c['paper']:.2f} old {c['old']:.3f} "
+            f"new {c['new']:.3f}"
+        )
+    print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
+    return 0
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(table1() if "--table1" in sys.argv[1:] else main())
