@@ -344,14 +344,15 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 # -- optimize --------------------------------------------------------------------
-def _saved_run(path: Path) -> str:
-    """What a saved optimiser run holds, for a message."""
+def _saved_run(path: Path) -> str | None:
+    """What a saved optimiser run holds, for a message; ``None`` for a file that is no
+    run."""
     from codesign.bo.result import OptimizationResult
 
     try:
         run = OptimizationResult.load(path)
     except (ValueError, KeyError, TypeError, OSError):
-        return "a file that is not an optimiser run"
+        return None
     state = "complete" if len(run.iterations) >= run.budget else "partial"
     return f"a {state} run ({len(run.iterations)} of {run.budget} iterations)"
 
@@ -366,10 +367,10 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         raise ValueError("--resume and --overwrite exclude each other")
     if saved.exists() and not (args.resume or args.overwrite):
         holds = _saved_run(saved)
-        if holds.startswith("a file that is not"):  # nothing to resume
+        if holds is None:  # nothing to resume
             raise ValueError(
-                f"{saved} already holds {holds}; pass --overwrite to replace it, or "
-                "another --out"
+                f"{saved} already holds a file that is not an optimiser run; pass "
+                "--overwrite to replace it, or another --out"
             )
         raise ValueError(
             f"{saved} already holds {holds}; pass --resume to continue it (a "
@@ -395,8 +396,9 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         if saved.exists():
             print(
-                f"\ninterrupted: {saved} holds {_saved_run(saved)}; rerun with "
-                "--resume to continue",
+                f"\ninterrupted: {saved} holds "
+                f"{_saved_run(saved) or 'a file that is not an optimiser run'}; rerun "
+                "with --resume to continue",
                 file=sys.stderr,
             )
         else:

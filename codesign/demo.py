@@ -17,6 +17,7 @@ from typing import Any, cast
 import gymnasium as gym
 import numpy as np
 
+from codesign._checks import validate_seed
 from codesign.envs import ENV_IDS, env_class
 from codesign.envs.base import CodesignEnv
 from codesign.envs.rendering import save_animation
@@ -101,8 +102,7 @@ def run_demo(
     """
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {episodes!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+    seed = validate_seed(seed)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {}

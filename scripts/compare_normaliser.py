@@ -20,7 +20,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-from scipy import stats
 
 from codesign.experiments import analysis
 
@@ -52,22 +51,15 @@ def _per_seed(root: Path) -> dict[int, dict]:
     return out
 
 
-def _t(values: list[float]) -> dict[str, float]:
-    res = stats.ttest_1samp(values, 0.0)
-    return {
-        "n": len(values),
-        "mean": float(np.mean(values)),
-        "std": float(np.std(values, ddof=1)),
-        "t": float(res.statistic),
-        "p": float(res.pvalue),
-    }
-
-
 def main() -> int:
     new, old = _per_seed(NEW), _per_seed(ROOT)
     report = {
-        "primary_final": _t([new[s]["final"] - old[s]["final"] for s in SEEDS]),
-        "secondary_last10": _t([new[s]["last10"] - old[s]["last10"] for s in SEEDS]),
+        "primary_final": analysis.seed_test(
+            [new[s]["final"] - old[s]["final"] for s in SEEDS]
+        ),
+        "secondary_last10": analysis.seed_test(
+            [new[s]["last10"] - old[s]["last10"] for s in SEEDS]
+        ),
         "per_seed": {
             s: {
                 k: {"new": new[s][k], "old": old[s][k]}
@@ -78,21 +70,18 @@ def main() -> int:
     }
     (NEW / "comparison.json").write_text(json.dumps(report, indent=1) + "\n")
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
-    for s in SEEDS:
-        ax.plot(
-            old[s]["frames"],
-            old[s]["rate"],
-            color="0.6",
-            lw=1,
-            label="committed (old statistics)" if s == 0 else None,
-        )
-        ax.plot(
-            new[s]["frames"],
-            new[s]["rate"],
-            color="C0",
-            lw=1,
-            label="retrained (fixed statistics)" if s == 0 else None,
-        )
+    for runs, colour, label in (
+        (old, "0.6", "committed (old statistics)"),
+        (new, "C0", "retrained (fixed statistics)"),
+    ):
+        for s in SEEDS:
+            ax.plot(
+                runs[s]["frames"],
+                runs[s]["rate"],
+                color=colour,
+                lw=1,
+                label=label if s == 0 else None,
+            )
     ax.set_xlabel("frames")
     ax.set_ylabel("success rate, last 100 episodes")
     ax.set_title("Catch, rob1-pert1, seeds 0-4")
@@ -156,8 +145,8 @@ def table1() -> int:
                 }
             )
     report = {
-        "primary_q_e5": _t(delta["q_e5"]),
-        "secondary_q_s5": _t(delta["q_s5"]),
+        "primary_q_e5": analysis.seed_test(delta["q_e5"]),
+        "secondary_q_s5": analysis.seed_test(delta["q_s5"]),
         "cells": cells,
         "at_or_above_paper": {
             side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)

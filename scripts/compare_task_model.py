@@ -29,7 +29,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from codesign.bo import OptimizationResult
 from codesign.envs import env_class
@@ -66,18 +65,6 @@ def _run(root: Path, env: str, row: str, seed: int) -> dict[str, float]:
     }
 
 
-def _t(values: list[float]) -> dict[str, float]:
-    a = np.asarray(values, dtype=float)
-    res = stats.ttest_1samp(a, 0.0)
-    return {
-        "n": int(a.size),
-        "mean": float(a.mean()),
-        "std": float(a.std(ddof=1)),
-        "t": float(res.statistic),
-        "p": float(res.pvalue),
-    }
-
-
 def main(envs: tuple[str, ...] = ENVS, out: str = "comparison.json") -> int:
     runs = []
     for env in envs:
@@ -106,14 +93,16 @@ def main(envs: tuple[str, ...] = ENVS, out: str = "comparison.json") -> int:
 
     shares = [r["new"]["least_task_share"] - r["old"]["least_task_share"] for r in runs]
     report = {
-        "primary_q_e5": _t(delta("q_e5")),
+        "primary_q_e5": analysis.seed_test(delta("q_e5")),
         "secondary_least_task_share": {
             "new_mean": float(np.mean([r["new"]["least_task_share"] for r in runs])),
             "old_mean": float(np.mean([r["old"]["least_task_share"] for r in runs])),
-            **_t(shares),
+            **analysis.seed_test(shares),
         },
-        "secondary_q_s5": _t(delta("q_s5")),
-        "secondary_q_e5_per_env": {env: _t(delta("q_e5", env)) for env in envs},
+        "secondary_q_s5": analysis.seed_test(delta("q_s5")),
+        "secondary_q_e5_per_env": {
+            env: analysis.seed_test(delta("q_e5", env)) for env in envs
+        },
     }
     cells = []
     for env in envs:
@@ -242,7 +231,7 @@ def ten_seeds() -> int:
                 shares[side] += [r["least_task_share"] for r in rs]
             cells += _cells(sides, env, row)
     report = {
-        "primary_q_e5_seeds_5_9": _t(delta),
+        "primary_q_e5_seeds_5_9": analysis.seed_test(delta),
         "least_task_share_seeds_0_9": {k: float(np.mean(v)) for k, v in shares.items()},
         "cells_at_or_above_paper_new": sum(
             round(c["new_mean"], 10) >= c["paper"] for c in cells

@@ -15,18 +15,14 @@ from contextlib import contextmanager
 import numpy as np
 import torch
 
+from codesign._checks import validate_seed
+
 __all__ = ["child_rng", "child_seed", "torch_seed", "validate_seed"]
 
 # Stream ids: one per purpose, so no two purposes share draws.
 STREAM_INIT = 0
 STREAM_ITERATION = 1
 STREAM_TEST = 2
-
-
-def validate_seed(seed: int) -> int:
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-    return int(seed)
 
 
 def child_seed(seed: int, *key: int) -> int:

@@ -482,8 +482,8 @@ def run_mtbo(
     n_tasks = task_space.n_tasks if task_space.is_finite else None
     # Checked before anything is evaluated (they are read first after the initial
     # pairs, whose rollouts would be spent by then).
-    if problem.task_space.is_finite:
-        config.lambda_vector(problem.task_space.n_tasks)
+    if n_tasks is not None:
+        config.lambda_vector(n_tasks)
     else:
         config.lambda_ends()
         if config.lambda_rule == "count":

@@ -51,6 +51,7 @@ import gymnasium as gym
 import numpy as np
 
 # Importing codesign.envs registers the envs.
+from codesign._checks import validate_seed
 from codesign.envs import env_class, own_env_id, same_env
 from codesign.envs.base import CodesignEnv
 from codesign.policy.universal import UniversalPolicy
@@ -224,9 +225,7 @@ class PolicyEvaluator:
         self.policy = policy
         self.n_rollouts = n_rollouts
         self.w = float(w)
-        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
-        self.seed = int(seed)
+        self.seed = validate_seed(seed)
         self.deterministic = bool(deterministic)
         self.env_kwargs = dict(env_kwargs or {})
         if sigma is not None:
