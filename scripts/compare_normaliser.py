@@ -7,6 +7,17 @@ logged batch), its mean over the last 10 batches, and the frames to a success ra
 0.8; the primary test (Δ of the final rate, paired over seeds 0-4, two-sided t) and the
 secondary; and ``results/normaliser/fig5_curves.png``, both sets of curves. Prints the
 same as text.
+
+``--table1``: Catch's w < 1 rows on the retrained policies against the committed ones
+(2026-12-24_normaliser_table1.md), ``comparison_table1.json``.
+
+``--fixed-trainer ENV``: the env's seven rows on policies all trained with the fixed
+normaliser (2026-12-24_fixed_trainer_table1.md): both policies' training against the
+committed ones, the w = 1 rows' Q_e5 against the committed runs, claim (a) and the
+cells against the paper, ``comparison_fixed_trainer_ENV.json``.
+
+``--claim-a-task-model``: claim (a) for MTBO with the fixed surrogate
+(``results/task_model``, same pre-registration), ``comparison_claim_a.json`` there.
 """
 
 from __future__ import annotations
@@ -28,13 +39,15 @@ NEW = ROOT / "normaliser"
 SEEDS = range(5)
 
 
-def _per_seed(root: Path) -> dict[int, dict]:
-    runs = analysis.fig5_runs(root, envs=["codesign/Catch-v0"])
-    runs = runs[(runs["variant"] == "rob1-pert1") & runs["seed"].isin(SEEDS)]
+def _per_seed(
+    root: Path, env_id: str = "codesign/Catch-v0", variant: str = "rob1-pert1"
+) -> dict[int, dict]:
+    runs = analysis.fig5_runs(root, envs=[env_id])
+    runs = runs[(runs["variant"] == variant) & runs["seed"].isin(SEEDS)]
     out = {}
     for seed, g in runs.groupby("seed"):
         if not g["complete"].all():
-            raise SystemExit(f"{root} seed {seed} is not complete")
+            raise SystemExit(f"{root} {env_id} {variant} seed {seed} is not complete")
         g = g.sort_values("frames")
         rate = g["success_rate_100"].to_numpy()
         frames = g["frames"].to_numpy()
@@ -47,7 +60,7 @@ def _per_seed(root: Path) -> dict[int, dict]:
             "rate": rate.tolist(),
         }
     if sorted(out) != list(SEEDS):
-        raise SystemExit(f"{root}: seeds {sorted(out)}, not 0-4")
+        raise SystemExit(f"{root} {env_id} {variant}: seeds {sorted(out)}, not 0-4")
     return out
 
 
@@ -166,5 +179,139 @@ def table1() -> int:
     return 0
 
 
+ROWS = (*W_LT1, "mtbo_w1_b1", "bo_w1_b1", "ga_w1_b1")
+W1 = ROWS[len(W_LT1) :]
+
+
+def _baseline_tree(env: str, row: str) -> Path:
+    """Where the row's run on the committed policies is, made by the package as it is
+    otherwise: MTBO with the fixed surrogate, Catch's BO and GA on this VM's kernels."""
+    if row.startswith("mtbo") and env != "Scoop":
+        return ROOT / "task_model"
+    if env == "Catch":
+        return ROOT / "rerun_vm"
+    return ROOT
+
+
+def fixed_trainer(env: str) -> int:
+    """One env's Table I on policies all trained with the fixed normaliser
+    (pre-registration 2026-12-24_fixed_trainer_table1.md)."""
+    from codesign.envs import own_env_id
+    from codesign.experiments.paper import PAPER_TABLE1
+
+    env_id = own_env_id(env)
+    per_new = analysis.table1_seeds(NEW, envs=[env_id])
+    per_new = per_new[per_new["seed"].isin(list(SEEDS))]
+
+    def q(per, root: Path, row: str) -> dict[int, dict[str, float]]:
+        per = per[(per["row"] == row) & per["seed"].isin(SEEDS) & per["complete"]]
+        if sorted(per["seed"]) != list(SEEDS):
+            raise SystemExit(f"{root} {env} {row}: seeds {sorted(per['seed'])}")
+        return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
+
+    new = {row: q(per_new, NEW, row) for row in ROWS}
+    old = {}
+    for row in ROWS:
+        tree = _baseline_tree(env, row)
+        old[row] = q(analysis.table1_seeds(tree, envs=[env_id]), tree, row)
+    trained = {}
+    for variant in ("rob1-pert1", "rob0-pert1"):
+        a, b = _per_seed(NEW, env_id, variant), _per_seed(ROOT, env_id, variant)
+        trained[variant] = {
+            "final": analysis.seed_test([a[s]["final"] - b[s]["final"] for s in SEEDS]),
+            "last10": analysis.seed_test(
+                [a[s]["last10"] - b[s]["last10"] for s in SEEDS]
+            ),
+            "new_final": [a[s]["final"] for s in SEEDS],
+            "old_final": [b[s]["final"] for s in SEEDS],
+        }
+    w1_delta = [
+        float(np.mean([new[r][s]["q_e5"] - old[r][s]["q_e5"] for r in W1]))
+        for s in SEEDS
+    ]
+    pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
+    claim = analysis.claim_a(None, metrics=("q_e5",), per_seed=per_new, pairs=pairs)
+    cells = []
+    for row in ROWS:
+        paper = PAPER_TABLE1[row][env]
+        for m, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
+            cells.append(
+                {
+                    "row": row,
+                    "metric": m,
+                    "paper": p_mean,
+                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
+                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
+                }
+            )
+    report = {
+        "training": trained,
+        "w1_rows_q_e5": analysis.seed_test(w1_delta),
+        "claim_a": json.loads(claim.to_json(orient="records")),
+        "cells": cells,
+        "at_or_above_paper": {
+            side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)
+            for side in ("old", "new")
+        },
+    }
+    out = NEW / f"comparison_fixed_trainer_{env}.json"
+    out.write_text(json.dumps(report, indent=1) + "\n")
+    for variant, t in trained.items():
+        f = t["final"]
+        print(f"{variant} final success new - old {f['mean']:+.4f}, p {f['p']:.4f}")
+    w = report["w1_rows_q_e5"]
+    print(f"w = 1 rows, Q_e5 new - old: {w['mean']:+.4f}, p {w['p']:.4f}")
+    for r in report["claim_a"]:
+        print(
+            f"claim (a) {r['method']}: w<1 {r['mean_wlt1']:.3f} w=1 {r['mean_w1']:.3f} "
+            f"Welch p {r['welch_p']:.4f}"
+        )
+    for c in cells:
+        print(
+            f"{c['row']:13s} {c['metric']}: paper {c['paper']:.2f} old {c['old']:.3f} "
+            f"new {c['new']:.3f}"
+        )
+    print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
+    return 0
+
+
+def claim_a_task_model() -> int:
+    """Claim (a) for MTBO with the fixed surrogate (results/task_model; pre-registration
+    2026-12-24_fixed_trainer_table1.md, not blind: its cell means had been seen)."""
+    from codesign.envs import own_env_id
+
+    rows = []
+    for env, seeds in (
+        ("Catch", range(10)),
+        ("VPush", range(10)),
+        ("PandaUPush", SEEDS),
+    ):
+        per = analysis.table1_seeds(ROOT / "task_model", envs=[own_env_id(env)])
+        per = per[per["seed"].isin(list(seeds))]
+        r = analysis.claim_a(
+            None,
+            metrics=("q_e5",),
+            per_seed=per,
+            pairs={"mtbo": ("mtbo_wlt1_b1", "mtbo_w1_b1")},
+        )
+        rows += json.loads(r.to_json(orient="records"))
+    (ROOT / "task_model" / "comparison_claim_a.json").write_text(
+        json.dumps(rows, indent=1) + "\n"
+    )
+    for r in rows:
+        print(
+            f"{r['env']:22s} n {r['n_wlt1']}+{r['n_w1']}: w<1 {r['mean_wlt1']:.3f} "
+            f"w=1 {r['mean_w1']:.3f} diff {r['diff']:+.3f} Welch p {r['welch_p']:.4f}"
+        )
+    return 0
+
+
 if __name__ == "__main__":
-    sys.exit(table1() if "--table1" in sys.argv[1:] else main())
+    args = sys.argv[1:]
+    if "--table1" in args:
+        sys.exit(table1())
+    if "--fixed-trainer" in args:
+        sys.exit(fixed_trainer(args[args.index("--fixed-trainer") + 1]))
+    if "--claim-a-task-model" in args:
+        sys.exit(claim_a_task_model())
+    sys.exit(main())
