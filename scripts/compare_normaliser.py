@@ -264,7 +264,7 @@ def fixed_trainer(env: str) -> int:
     for r in report["claim_a"]:
         print(
             f"claim (a) {r['method']}: w<1 {r['mean_wlt1']:.3f} w=1 {r['mean_w1']:.3f} "
-            f"Welch p {r['welch_p']:.4f}"
+            f"Welch p {_p(r['welch_p'])}"
         )
     for c in cells:
         print(
@@ -273,6 +273,11 @@ def fixed_trainer(env: str) -> int:
         )
     print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
     return 0
+
+
+def _p(p: float | None) -> str:
+    """A p-value for print; JSON holds a NaN one (all values equal) as null."""
+    return "none (all equal)" if p is None or p != p else f"{p:.4f}"
 
 
 def claim_a_task_model() -> int:
@@ -301,7 +306,7 @@ def claim_a_task_model() -> int:
     for r in rows:
         print(
             f"{r['env']:22s} n {r['n_wlt1']}+{r['n_w1']}: w<1 {r['mean_wlt1']:.3f} "
-            f"w=1 {r['mean_w1']:.3f} diff {r['diff']:+.3f} Welch p {r['welch_p']:.4f}"
+            f"w=1 {r['mean_w1']:.3f} diff {r['diff']:+.3f} Welch p {_p(r['welch_p'])}"
         )
     return 0
 
