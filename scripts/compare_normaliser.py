@@ -116,6 +116,35 @@ def main() -> int:
     return 0
 
 
+def _cells(env: str, rows, old: dict, new: dict) -> list[dict]:
+    """Per row and metric the paper's mean and the old and new runs' over seeds."""
+    from codesign.experiments.paper import PAPER_TABLE1
+
+    cells = []
+    for row in rows:
+        paper = PAPER_TABLE1[row][env]
+        for m, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
+            cells.append(
+                {
+                    "row": row,
+                    "metric": m,
+                    "paper": p_mean,
+                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
+                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
+                }
+            )
+    return cells
+
+
+def _at_or_above(cells: list[dict]) -> dict[str, int]:
+    """How many cell means of each side are at or above the paper's (an exact tie
+    counts: 1e-9 below is float rounding)."""
+    return {
+        side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)
+        for side in ("old", "new")
+    }
+
+
 W_LT1 = ("mtbo_wlt1_b0", "mtbo_wlt1_b1", "bo_wlt1_b1", "ga_wlt1_b1")
 #: The runs the new ones are compared with: the package's MTBO (fixed surrogate) and
 #: BO and GA on this VM's kernels, all on the committed policies.
@@ -129,7 +158,6 @@ OLD_TREE = {
 
 def table1() -> int:
     """Catch's w < 1 rows on the retrained policies (pre-registered, 2026-12-24)."""
-    from codesign.experiments.paper import PAPER_TABLE1
 
     def q(root: Path, row: str) -> dict[int, dict[str, float]]:
         per = analysis.table1_seeds(root, envs=["codesign/Catch-v0"])
@@ -144,27 +172,12 @@ def table1() -> int:
         m: [float(np.mean([new[r][s][m] - old[r][s][m] for r in W_LT1])) for s in SEEDS]
         for m in ("q_e5", "q_s5")
     }
-    cells = []
-    for row in W_LT1:
-        paper = PAPER_TABLE1[row]["Catch"]
-        for m, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
-            cells.append(
-                {
-                    "row": row,
-                    "metric": m,
-                    "paper": p_mean,
-                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
-                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
-                }
-            )
+    cells = _cells("Catch", W_LT1, old, new)
     report = {
         "primary_q_e5": analysis.seed_test(delta["q_e5"]),
         "secondary_q_s5": analysis.seed_test(delta["q_s5"]),
         "cells": cells,
-        "at_or_above_paper": {
-            side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)
-            for side in ("old", "new")
-        },
+        "at_or_above_paper": _at_or_above(cells),
     }
     (NEW / "comparison_table1.json").write_text(json.dumps(report, indent=1) + "\n")
     p, q5 = report["primary_q_e5"], report["secondary_q_s5"]
@@ -197,7 +210,6 @@ def fixed_trainer(env: str) -> int:
     """One env's Table I on policies all trained with the fixed normaliser
     (pre-registration 2026-12-24_fixed_trainer_table1.md)."""
     from codesign.envs import own_env_id
-    from codesign.experiments.paper import PAPER_TABLE1
 
     env_id = own_env_id(env)
     per_new = analysis.table1_seeds(NEW, envs=[env_id])
@@ -231,28 +243,13 @@ def fixed_trainer(env: str) -> int:
     ]
     pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
     claim = analysis.claim_a(None, metrics=("q_e5",), per_seed=per_new, pairs=pairs)
-    cells = []
-    for row in ROWS:
-        paper = PAPER_TABLE1[row][env]
-        for m, (p_mean, _) in (("q_s5", paper.q_s5), ("q_e5", paper.q_e5)):
-            cells.append(
-                {
-                    "row": row,
-                    "metric": m,
-                    "paper": p_mean,
-                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
-                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
-                }
-            )
+    cells = _cells(env, ROWS, old, new)
     report = {
         "training": trained,
         "w1_rows_q_e5": analysis.seed_test(w1_delta),
         "claim_a": json.loads(claim.to_json(orient="records")),
         "cells": cells,
-        "at_or_above_paper": {
-            side: sum(c[side] >= c["paper"] - 1e-9 for c in cells)
-            for side in ("old", "new")
-        },
+        "at_or_above_paper": _at_or_above(cells),
     }
     out = NEW / f"comparison_fixed_trainer_{env}.json"
     out.write_text(json.dumps(report, indent=1) + "\n")

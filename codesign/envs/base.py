@@ -17,6 +17,9 @@ design-task pair δ = (d, h):
 * The time limit comes from the registration (``max_episode_steps``), never from inside
   :meth:`step`. A detected physics blow-up (non-finite state or reward) truncates the
   episode with ``info["physics_error"] = True`` and a zeroed observation.
+* :meth:`step` before the first :meth:`reset`, or after a step that terminated the
+  episode (or truncated it on a blow-up), raises :class:`gymnasium.error.ResetNeeded`:
+  the simulation has nothing meaningful to continue (Gymnasium leaves it undefined).
 
 Subclasses implement :meth:`_reset_sim` and :meth:`_step_sim`; the base class owns
 validation, the observation layout, the reward composition and the blow-up guard, so no
@@ -34,6 +37,7 @@ from typing import Any, ClassVar, NamedTuple, Protocol
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 
 from codesign.spaces import DesignSpace, TaskSpace
 
@@ -159,6 +163,8 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
         self._obs_buf = np.zeros(n_obs, dtype=np.float32)
         self.design: np.ndarray = self.design_space.low
         self.task: int | float = self.task_space.grid(2)[0]
+        # Why step() must wait for a reset, or None while an episode runs.
+        self._needs_reset: str | None = "before the first reset()"
 
     # -- layout ------------------------------------------------------------------
     @classmethod
@@ -207,14 +213,18 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
             self.design
         )
         self._obs_buf[s + self.design_space.dim :] = self.task_space.encode(self.task)
+        self._needs_reset = "after a reset() that raised"  # until the scene is built
         state = self._reset_sim(self.design, self.task)
         self._obs_buf[:s] = state
+        self._needs_reset = None
         info = {"design": self.design.copy(), "task": self.task}
         return self._obs_buf.copy(), info
 
     def step(
         self, action: np.ndarray
     ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset is not None:
+            raise ResetNeeded(f"step() {self._needs_reset}: call reset() first")
         # Python floats: on a 1-6 vector this is 3x cheaper than numpy's isfinite/clip.
         values = (
             action.ravel().tolist()
@@ -270,6 +280,9 @@ class CodesignEnv(gym.Env[np.ndarray, np.ndarray]):
                 physics_error=True,
             )
             terminated, truncated = False, True
+            self._needs_reset = "after the episode was truncated on a physics blow-up"
+        if terminated:
+            self._needs_reset = "after the episode terminated"
         return obs, float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:  # type: ignore[override]

@@ -562,6 +562,27 @@ def q_e5(test_success: Series, k: int = FIRST_LAST_K) -> float:
     return float(y[-k:].mean()) if y.size else math.nan
 
 
+def _history(
+    test_success: Series, rollouts_total: Series
+) -> tuple[np.ndarray, np.ndarray]:
+    """A run's test successes and cumulative rollouts as arrays, checked: the same
+    length, and no NaN (every comparison with one is false, so a NaN would read as
+    inside any band and never as reaching a target)."""
+    y = np.asarray(test_success, dtype=float)
+    r = np.asarray(rollouts_total, dtype=float)
+    if y.shape != r.shape:
+        raise ValueError(
+            f"lengths differ: {y.shape} test successes, {r.shape} rollouts"
+        )
+    bad = np.flatnonzero(~np.isfinite(y))
+    if bad.size:
+        raise ValueError(
+            f"test success is not finite at iteration(s) {bad.tolist()[:5]}: "
+            f"{y[bad[:5]].tolist()}"
+        )
+    return y, r
+
+
 def n_roll(
     test_success: Series,
     rollouts_total: Series,
@@ -587,15 +608,12 @@ def n_roll(
         run has not converged and ``(r_{T-1}, False)`` is returned (a lower bound).
         ``(nan, False)`` for an empty run.
     """
-    y = np.asarray(test_success, dtype=float)
-    r = np.asarray(rollouts_total, dtype=float)
-    if y.shape != r.shape:
-        raise ValueError(
-            f"lengths differ: {y.shape} test successes, {r.shape} rollouts"
-        )
+    y, r = _history(test_success, rollouts_total)
     if y.size == 0:
         return math.nan, False
     final = q_e5(y, k) if final is None else float(final)
+    if not math.isfinite(final):
+        raise ValueError(f"final must be finite, got {final}")
     # Small slack so that a value exactly on the band edge counts despite rounding.
     outside = np.abs(y - final) > tol + 1e-9
     if outside[-1]:
@@ -614,8 +632,7 @@ def time_to_target(
         ``(rollouts, reached)``; a run that never reaches it is right-censored at its
         total rollouts: ``(r_{T-1}, False)``.
     """
-    y = np.asarray(test_success, dtype=float)
-    r = np.asarray(rollouts_total, dtype=float)
+    y, r = _history(test_success, rollouts_total)
     if y.size == 0:
         return math.nan, False
     hit = np.flatnonzero(y >= target - 1e-9)

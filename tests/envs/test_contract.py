@@ -81,6 +81,31 @@ def test_failed_reset_leaves_the_env_as_it_was(env_id: str) -> None:
     env.close()
 
 
+def test_step_needs_a_running_episode(env_id: str) -> None:
+    """step() before the first reset, after a terminating step and after a blow-up
+    truncation raises ResetNeeded (the scene has nothing to continue); a reset
+    starts a new episode that steps again."""
+    base = make(env_id).unwrapped
+    action = np.zeros(base.action_dim, dtype=np.float32)
+    with pytest.raises(gym.error.ResetNeeded, match="before the first reset"):
+        base.step(action)
+    real_step = base._step_sim
+    for change, outcome, match in (
+        ({"success": True}, 2, "terminated"),
+        ({"reward_int": float("nan")}, 3, "blow-up"),
+    ):
+        base.reset(seed=0)
+        base.step(action)  # a running episode steps
+        base._step_sim = lambda a, change=change: real_step(a)._replace(**change)
+        assert base.step(action)[outcome] is True
+        base._step_sim = real_step
+        with pytest.raises(gym.error.ResetNeeded, match=match):
+            base.step(action)
+    base.reset(seed=1)
+    assert base.step(action)[0].shape == base.observation_space.shape
+    base.close()
+
+
 #: Control period of each env, s (the module constants the envs step with).
 CONTROL_PERIODS = {
     "codesign/Catch-v0": "codesign.envs.catch:DT",

@@ -265,7 +265,14 @@ def test_world_reset_and_history_do_not_change_an_episode(
     for e in (fresh, used):
         e.reset(seed=42)
         ctrl = e.scripted_controller()
-        traces.append([e.step(ctrl.act(e))[0] for _ in range(60)])
+        trace = []
+        for _ in range(60):
+            obs, _, terminated, truncated, _ = e.step(ctrl.act(e))
+            trace.append(obs)
+            if terminated or truncated:
+                break
+        traces.append(trace)
+    assert len(traces[0]) >= 10
     for a, b in zip(*traces, strict=True):
         np.testing.assert_array_equal(a, b)
     fresh.close()

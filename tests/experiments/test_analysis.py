@@ -64,6 +64,14 @@ def test_n_roll_censored_and_edge_cases() -> None:
     assert analysis.n_roll([], []) == (pytest.approx(math.nan, nan_ok=True), False)
     with pytest.raises(ValueError, match="lengths differ"):
         analysis.n_roll([0.1, 0.2], [1])
+    # a NaN is inside no band and reaches no target: refused, not read as converged
+    for f in (analysis.n_roll, lambda y, r: analysis.time_to_target(y, r, 0.8)):
+        with pytest.raises(ValueError, match=r"not finite at iteration\(s\) \[1\]"):
+            f([0.7, math.nan, 0.7, 0.7, 0.7, 0.7], r[:6])
+        with pytest.raises(ValueError, match="lengths differ"):
+            f([0.1, 0.2], [1])
+    with pytest.raises(ValueError, match="final must be finite"):
+        analysis.n_roll([0.7] * 6, r[:6], final=math.nan)
 
 
 def test_time_to_target() -> None:
