@@ -14,7 +14,9 @@ same as text.
 ``--fixed-trainer ENV``: the env's seven rows on policies all trained with the fixed
 normaliser (2026-12-24_fixed_trainer_table1.md): both policies' training against the
 committed ones, the w = 1 rows' Q_e5 against the committed runs, claim (a) and the
-cells against the paper, ``comparison_fixed_trainer_ENV.json``.
+cells against the paper, ``comparison_fixed_trainer_ENV.json``; with ``--ten-seeds``
+the same at seeds 0-9 (2026-12-24_fixed_trainer_catch_ten_seeds.md),
+``comparison_fixed_trainer_ENV_seeds0-9.json``.
 
 ``--claim-a-task-model``: claim (a) for MTBO with the fixed surrogate
 (``results/task_model``, same pre-registration), ``comparison_claim_a.json`` there.
@@ -40,10 +42,13 @@ SEEDS = range(5)
 
 
 def _per_seed(
-    root: Path, env_id: str = "codesign/Catch-v0", variant: str = "rob1-pert1"
+    root: Path,
+    env_id: str = "codesign/Catch-v0",
+    variant: str = "rob1-pert1",
+    seeds=SEEDS,
 ) -> dict[int, dict]:
     runs = analysis.fig5_runs(root, envs=[env_id])
-    runs = runs[(runs["variant"] == variant) & runs["seed"].isin(SEEDS)]
+    runs = runs[(runs["variant"] == variant) & runs["seed"].isin(list(seeds))]
     out = {}
     for seed, g in runs.groupby("seed"):
         if not g["complete"].all():
@@ -59,8 +64,8 @@ def _per_seed(
             "frames": frames.tolist(),
             "rate": rate.tolist(),
         }
-    if sorted(out) != list(SEEDS):
-        raise SystemExit(f"{root} {env_id} {variant}: seeds {sorted(out)}, not 0-4")
+    if sorted(out) != list(seeds):
+        raise SystemExit(f"{root} {env_id} {variant}: seeds {sorted(out)}")
     return out
 
 
@@ -116,7 +121,7 @@ def main() -> int:
     return 0
 
 
-def _cells(env: str, rows, old: dict, new: dict) -> list[dict]:
+def _cells(env: str, rows, old: dict, new: dict, seeds=SEEDS) -> list[dict]:
     """Per row and metric the paper's mean and the old and new runs' over seeds."""
     from codesign.experiments.paper import PAPER_TABLE1
 
@@ -129,8 +134,8 @@ def _cells(env: str, rows, old: dict, new: dict) -> list[dict]:
                     "row": row,
                     "metric": m,
                     "paper": p_mean,
-                    "old": float(np.mean([old[row][s][m] for s in SEEDS])),
-                    "new": float(np.mean([new[row][s][m] for s in SEEDS])),
+                    "old": float(np.mean([old[row][s][m] for s in seeds])),
+                    "new": float(np.mean([new[row][s][m] for s in seeds])),
                 }
             )
     return cells
@@ -196,62 +201,77 @@ ROWS = (*W_LT1, "mtbo_w1_b1", "bo_w1_b1", "ga_w1_b1")
 W1 = ROWS[len(W_LT1) :]
 
 
-def _baseline_tree(env: str, row: str) -> Path:
+def _baseline_tree(env: str, row: str, seed: int = 0) -> Path:
     """Where the row's run on the committed policies is, made by the package as it is
-    otherwise: MTBO with the fixed surrogate, Catch's BO and GA on this VM's kernels."""
+    otherwise: MTBO with the fixed surrogate, Catch's BO and GA on this VM's kernels
+    (seeds 5-9: results/more_seeds, made on earlier VMs)."""
     if row.startswith("mtbo") and env != "Scoop":
         return ROOT / "task_model"
+    if seed >= 5:
+        return ROOT / "more_seeds"
     if env == "Catch":
         return ROOT / "rerun_vm"
     return ROOT
 
 
-def fixed_trainer(env: str) -> int:
+def fixed_trainer(env: str, seeds=SEEDS) -> int:
     """One env's Table I on policies all trained with the fixed normaliser
-    (pre-registration 2026-12-24_fixed_trainer_table1.md)."""
+    (pre-registration 2026-12-24_fixed_trainer_table1.md; Catch at seeds 0-9:
+    2026-12-24_fixed_trainer_catch_ten_seeds.md)."""
     from codesign.envs import own_env_id
 
     env_id = own_env_id(env)
+    seeds = list(seeds)
     per_new = analysis.table1_seeds(NEW, envs=[env_id])
-    per_new = per_new[per_new["seed"].isin(list(SEEDS))]
+    per_new = per_new[per_new["seed"].isin(seeds)]
 
-    def q(per, root: Path, row: str) -> dict[int, dict[str, float]]:
-        per = per[(per["row"] == row) & per["seed"].isin(SEEDS) & per["complete"]]
-        if sorted(per["seed"]) != list(SEEDS):
+    def q(per, root: Path, row: str, want) -> dict[int, dict[str, float]]:
+        per = per[(per["row"] == row) & per["seed"].isin(want) & per["complete"]]
+        if sorted(per["seed"]) != sorted(want):
             raise SystemExit(f"{root} {env} {row}: seeds {sorted(per['seed'])}")
         return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
 
-    new = {row: q(per_new, NEW, row) for row in ROWS}
-    old = {}
+    new = {row: q(per_new, NEW, row, seeds) for row in ROWS}
+    old: dict[str, dict] = {row: {} for row in ROWS}
     for row in ROWS:
-        tree = _baseline_tree(env, row)
-        old[row] = q(analysis.table1_seeds(tree, envs=[env_id]), tree, row)
+        trees: dict[Path, list[int]] = {}
+        for s in seeds:
+            trees.setdefault(_baseline_tree(env, row, s), []).append(s)
+        for tree, want in trees.items():
+            per = analysis.table1_seeds(tree, envs=[env_id])
+            old[row].update(q(per, tree, row, want))
     trained = {}
     for variant in ("rob1-pert1", "rob0-pert1"):
-        a, b = _per_seed(NEW, env_id, variant), _per_seed(ROOT, env_id, variant)
+        a = _per_seed(NEW, env_id, variant, seeds)
+        b = _per_seed(ROOT, env_id, variant, [s for s in seeds if s < 5])
+        if any(s >= 5 for s in seeds):
+            late = [s for s in seeds if s >= 5]
+            b.update(_per_seed(ROOT / "more_seeds", env_id, variant, late))
         trained[variant] = {
-            "final": analysis.seed_test([a[s]["final"] - b[s]["final"] for s in SEEDS]),
+            "final": analysis.seed_test([a[s]["final"] - b[s]["final"] for s in seeds]),
             "last10": analysis.seed_test(
-                [a[s]["last10"] - b[s]["last10"] for s in SEEDS]
+                [a[s]["last10"] - b[s]["last10"] for s in seeds]
             ),
-            "new_final": [a[s]["final"] for s in SEEDS],
-            "old_final": [b[s]["final"] for s in SEEDS],
+            "new_final": [a[s]["final"] for s in seeds],
+            "old_final": [b[s]["final"] for s in seeds],
         }
     w1_delta = [
         float(np.mean([new[r][s]["q_e5"] - old[r][s]["q_e5"] for r in W1]))
-        for s in SEEDS
+        for s in seeds
     ]
     pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
     claim = analysis.claim_a(None, metrics=("q_e5",), per_seed=per_new, pairs=pairs)
-    cells = _cells(env, ROWS, old, new)
+    cells = _cells(env, ROWS, old, new, seeds)
     report = {
+        "seeds": seeds,
         "training": trained,
         "w1_rows_q_e5": analysis.seed_test(w1_delta),
         "claim_a": json.loads(claim.to_json(orient="records")),
         "cells": cells,
         "at_or_above_paper": _at_or_above(cells),
     }
-    out = NEW / f"comparison_fixed_trainer_{env}.json"
+    tag = "" if seeds == list(SEEDS) else f"_seeds{min(seeds)}-{max(seeds)}"
+    out = NEW / f"comparison_fixed_trainer_{env}{tag}.json"
     out.write_text(json.dumps(report, indent=1) + "\n")
     for variant, t in trained.items():
         f = t["final"]
@@ -313,7 +333,8 @@ if __name__ == "__main__":
     if "--table1" in args:
         sys.exit(table1())
     if "--fixed-trainer" in args:
-        sys.exit(fixed_trainer(args[args.index("--fixed-trainer") + 1]))
+        env = args[args.index("--fixed-trainer") + 1]
+        sys.exit(fixed_trainer(env, range(10) if "--ten-seeds" in args else SEEDS))
     if "--claim-a-task-model" in args:
         sys.exit(claim_a_task_model())
     sys.exit(main())
