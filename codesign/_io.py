@@ -23,6 +23,7 @@ __all__ = [
     "STACK",
     "atomic_write",
     "atomic_write_json",
+    "git_dirty",
     "git_revision",
     "kernel_mismatch",
     "package_versions",
@@ -222,6 +223,27 @@ def git_revision() -> str:
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return out.stdout.strip() or "unknown"
+
+
+@functools.cache
+def git_dirty() -> bool | None:
+    """Whether the codesign package's files differ from :func:`git_revision` (a
+    modified, staged, deleted or untracked file under the package), or ``None`` where
+    git cannot tell (no git, not a checkout). Results record it beside the revision,
+    so that a result made with edited code is not attributed to a clean commit."""
+    package = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(
+            ["git", "status", "--porcelain", "--", str(package)],
+            cwd=package,
+            capture_output=True,
+            text=True,
+            timeout=10,
+            check=True,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return bool(out.stdout.strip())
 
 
 def atomic_write(

@@ -34,6 +34,7 @@ from typing import Any, Literal
 
 from codesign._io import (
     atomic_write_json,
+    git_dirty,
     git_revision,
     package_versions,
     platform_info,
@@ -114,10 +115,19 @@ def _diff(stored: dict[str, Any], fresh: dict[str, Any]) -> list[str]:
     return [k for k in keys if stored.get(k) != fresh.get(k)]
 
 
-def _mismatch(where: Path, fields: list[str]) -> UnitConfigError:
+def _mismatch(
+    where: Path, fields: list[str], files: str | None = None
+) -> UnitConfigError:
     return UnitConfigError(
         f"{where} was made with a different config (differs in {fields}); use another "
-        "results root (--root), or delete it to recompute"
+        f"results root (--root), or delete {files or 'it'} to recompute"
+    )
+
+
+def _unreadable(where: Path, exc: Exception, files: str) -> UnitConfigError:
+    return UnitConfigError(
+        f"{where} cannot be read as this unit's record ({type(exc).__name__}: {exc}); "
+        f"use another results root (--root), or delete {files} to recompute"
     )
 
 
@@ -171,6 +181,7 @@ class Unit(ABC):
             "versions": _versions(),
             "platform": platform_info(),
             "git": git_revision(),
+            "git_dirty": git_dirty(),
             **extra,
         }
 
@@ -238,10 +249,14 @@ class TrainUnit(Unit):
         stored = _read_json(folder / UNIT_FILE)
         if stored is None:
             return "partial" if (folder / "checkpoint.pt").exists() else "missing"
-        old, new = dict(stored["unit"]), self.describe()
+        new = self.describe()
         # Normalise through PPOConfig so a field added later (with its default) does
         # not orphan earlier runs; the trainer checks the same way on resume.
-        old_ppo = PPOConfig.from_dict(old.pop("ppo")).result_fields()
+        try:
+            old = dict(stored["unit"])
+            old_ppo = PPOConfig.from_dict(old.pop("ppo")).result_fields()
+        except (KeyError, TypeError, ValueError) as exc:
+            raise _unreadable(folder / UNIT_FILE, exc, str(folder)) from exc
         new_ppo = PPOConfig.from_dict(new.pop("ppo")).result_fields()
         old_frames, new_frames = (
             old_ppo.pop("total_frames"),
@@ -398,6 +413,7 @@ class SweepUnit(Unit):
             "versions": _versions(),
             "platform": platform_info(),
             "git": git_revision(),
+            "git_dirty": git_dirty(),
             "wall_time_s": round(time.perf_counter() - t0, 3),
         }
         write_json(self.path(root), record)
@@ -521,14 +537,27 @@ class DesignUnit(Unit):
             }
         )
 
+    def _files(self, root: Path) -> str:
+        """The unit's files, for a message that says what to delete."""
+        p = self.paths(root)
+        return f"{p['result'].name}, {p['unit'].name} and {p['partial_dir'].name}/"
+
     def state(self, root: Path) -> State:
         p = self.paths(root)
         stored = _read_json(p["unit"])
         if stored is None:
+            if p["result"].exists():
+                # The runner writes unit.json before any result, so a result without
+                # one cannot be checked against this config (or resumed as partial).
+                raise UnitConfigError(
+                    f"{p['result']} has no {p['unit'].name} beside it, so it cannot be "
+                    "checked against this config; use another results root (--root), "
+                    f"or delete {self._files(root)} to recompute"
+                )
             return "partial" if p["partial"].exists() else "missing"
         fields = _diff(stored.get("unit", {}), self.describe())
         if fields:
-            raise _mismatch(p["unit"], fields)
+            raise _mismatch(p["unit"], fields, self._files(root))
         if stored.get("complete") and p["result"].exists():
             return "complete"
         return "partial"
@@ -679,7 +708,12 @@ class RetestUnit(Unit):
         from codesign.bo import OptimizationResult
 
         path = self.result_path(root)
-        return self._ends(OptimizationResult.load(path)) if path.exists() else None
+        if not path.exists():
+            return None
+        try:
+            return self._ends(OptimizationResult.load(path))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise _unreadable(path, exc, f"{path.name} (the run)") from exc
 
     def _stored(self, root: Path) -> dict[str, Any] | None:
         """The stored retest, if any (raises if it was made with another config)."""

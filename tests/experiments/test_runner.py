@@ -28,7 +28,7 @@ import torch
 from codesign.bo import OptimizationResult
 from codesign.cli import main
 from codesign.envs import env_class
-from codesign.experiments import analysis, run_experiment
+from codesign.experiments import analysis, plan_experiment, run_experiment
 from codesign.experiments.config import experiment_config
 from codesign.experiments.units import (
     LANDSCAPE_SEED_OFFSET,
@@ -815,3 +815,45 @@ def test_results_of_another_config_are_refused(tree: dict, tmp_path: Path) -> No
     (tmp_path / key / "checkpoint.pt").unlink()
     with pytest.raises(UnitConfigError, match=r"no checkpoint\.pt to resume from"):
         unit(total_frames=4096).run(tmp_path)
+
+
+def test_a_record_that_cannot_be_checked_is_a_conflict_not_a_crash(
+    tree: dict, tmp_path: Path
+) -> None:
+    """A training record the current PPOConfig cannot read, and a Table I result
+    without its unit.json, are conflicts naming what to delete: neither stops the
+    other units' planning, and neither is taken for a unit to compute afresh."""
+    import shutil
+
+    key = "fig5/VPush/rob1-pert1/seed0"
+    shutil.copytree(tree["root"] / key, tmp_path / key)
+    record = json.loads((tmp_path / key / "unit.json").read_text())
+    record["unit"]["ppo"]["no_such_field"] = 1
+    (tmp_path / key / "unit.json").write_text(json.dumps(record))
+    plan = plan_experiment("fig5", "smoke", variants=["rob1-pert1"], seeds=[0, 1])
+    states = plan.states(tmp_path)
+    assert states[key].startswith("conflict: ") and "cannot be read" in states[key]
+    assert "no_such_field" in states[key] and str(tmp_path / key) in states[key]
+    assert states["fig5/VPush/rob1-pert1/seed1"] == "missing"
+
+    unit_json = next((tree["root"] / "table1" / "VPush").glob("*/seed0.unit.json"))
+    row = unit_json.parent.name
+    dst = tmp_path / "table1" / "VPush" / row
+    dst.mkdir(parents=True)
+    shutil.copy(unit_json.with_name("seed0.json"), dst / "seed0.json")
+    plan = plan_experiment("table1", "smoke", rows=[row], seeds=[0])
+    state = plan.states(tmp_path)[f"table1/VPush/{row}/seed0"]
+    assert state.startswith("conflict: ") and "has no seed0.unit.json" in state
+    assert "delete seed0.json, seed0.unit.json and seed0.partial/" in state
+
+
+def test_records_say_whether_the_code_was_edited(tree: dict) -> None:
+    """Beside the revision, every record says whether the package's files differed
+    from it (None where git cannot tell)."""
+    from codesign._io import git_dirty
+
+    record = json.loads(
+        (tree["root"] / "fig5/VPush/rob1-pert1/seed0/unit.json").read_text()
+    )
+    assert record["git_dirty"] is git_dirty()
+    assert record["git_dirty"] in (True, False, None)
