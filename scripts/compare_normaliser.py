@@ -141,6 +141,26 @@ def _cells(env: str, rows, old: dict, new: dict, seeds=SEEDS) -> list[dict]:
     return cells
 
 
+def _row_q(per, where: str, row: str, seeds) -> dict[int, dict[str, float]]:
+    """Per seed, Q_s5 and Q_e5 of a row's complete runs in a table1_seeds frame; exits
+    unless every seed asked for is there."""
+    per = per[(per["row"] == row) & per["seed"].isin(list(seeds)) & per["complete"]]
+    if sorted(per["seed"]) != sorted(seeds):
+        raise SystemExit(f"{where} {row}: seeds {sorted(per['seed'])}")
+    return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
+
+
+def _print_cells(report: dict) -> None:
+    """The report's cells beside the paper's, and how many are at or above it."""
+    cells = report["cells"]
+    for c in cells:
+        print(
+            f"{c['row']:13s} {c['metric']}: paper {c['paper']:.2f} old {c['old']:.3f} "
+            f"new {c['new']:.3f}"
+        )
+    print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
+
+
 def _at_or_above(cells: list[dict]) -> dict[str, int]:
     """How many cell means of each side are at or above the paper's (an exact tie
     counts: 1e-9 below is float rounding)."""
@@ -166,10 +186,7 @@ def table1() -> int:
 
     def q(root: Path, row: str) -> dict[int, dict[str, float]]:
         per = analysis.table1_seeds(root, envs=["codesign/Catch-v0"])
-        per = per[(per["row"] == row) & per["seed"].isin(SEEDS) & per["complete"]]
-        if sorted(per["seed"]) != list(SEEDS):
-            raise SystemExit(f"{root} {row}: seeds {sorted(per['seed'])}")
-        return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
+        return _row_q(per, f"{root} Catch", row, SEEDS)
 
     new = {row: q(NEW, row) for row in W_LT1}
     old = {row: q(OLD_TREE[row], row) for row in W_LT1}
@@ -188,12 +205,7 @@ def table1() -> int:
     p, q5 = report["primary_q_e5"], report["secondary_q_s5"]
     print(f"primary: Q_e5 new - old, 4 w < 1 rows: {p['mean']:+.4f}, p {p['p']:.4f}")
     print(f"secondary: Q_s5 {q5['mean']:+.4f}, p {q5['p']:.4f}")
-    for c in cells:
-        print(
-            f"{c['row']:13s} {c['metric']}: paper {c['paper']:.2f} old {c['old']:.3f} "
-            f"new {c['new']:.3f}"
-        )
-    print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
+    _print_cells(report)
     return 0
 
 
@@ -226,10 +238,7 @@ def fixed_trainer(env: str, seeds=SEEDS) -> int:
     per_new = per_new[per_new["seed"].isin(seeds)]
 
     def q(per, root: Path, row: str, want) -> dict[int, dict[str, float]]:
-        per = per[(per["row"] == row) & per["seed"].isin(want) & per["complete"]]
-        if sorted(per["seed"]) != sorted(want):
-            raise SystemExit(f"{root} {env} {row}: seeds {sorted(per['seed'])}")
-        return {int(r.seed): {"q_s5": r.q_s5, "q_e5": r.q_e5} for r in per.itertuples()}
+        return _row_q(per, f"{root} {env}", row, want)
 
     new = {row: q(per_new, NEW, row, seeds) for row in ROWS}
     old: dict[str, dict] = {row: {} for row in ROWS}
@@ -283,12 +292,7 @@ def fixed_trainer(env: str, seeds=SEEDS) -> int:
             f"claim (a) {r['method']}: w<1 {r['mean_wlt1']:.3f} w=1 {r['mean_w1']:.3f} "
             f"Welch p {_p(r['welch_p'])}"
         )
-    for c in cells:
-        print(
-            f"{c['row']:13s} {c['metric']}: paper {c['paper']:.2f} old {c['old']:.3f} "
-            f"new {c['new']:.3f}"
-        )
-    print(f"at or above the paper: {report['at_or_above_paper']} of {len(cells)}")
+    _print_cells(report)
     return 0
 
 
