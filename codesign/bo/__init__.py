@@ -24,7 +24,13 @@ from codesign.bo.ax_bo import BOConfig
 from codesign.bo.design_score import DesignScore, maximize_design_score
 from codesign.bo.ga import GAConfig
 from codesign.bo.mtbo import MTBOConfig
-from codesign.bo.optimize import METHODS, Callback, optimize
+from codesign.bo.optimize import (
+    METHODS,
+    Callback,
+    config_mismatch,
+    effective_config,
+    optimize,
+)
 from codesign.bo.problem import (
     DesignProblem,
     EvalResult,
@@ -50,7 +56,9 @@ __all__ = [
     "SyntheticMultiTaskProblem",
     "TaskUCB",
     "check_fraction",
+    "config_mismatch",
     "count_based_lambdas",
+    "effective_config",
     "maximize_design_score",
     "optimize",
 ]

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import torch
@@ -207,6 +207,30 @@ class MTBOConfig:
                 f"{lam.size}"
             )
         return float(lam[0]), float(lam[1])
+
+    #: Fields added after runs were saved without them, and the value those runs used.
+    LEGACY_FIELDS: ClassVar[dict[str, Any]] = {"task_model": "botorch"}
+
+    @classmethod
+    def effective(
+        cls, fields: Mapping[str, Any], *, finite_tasks: bool
+    ) -> dict[str, Any]:
+        """What a config's fields (``dataclasses.asdict`` of one, or a saved run's
+        ``OptimizationResult.config``) ran as on a finite H or an interval.
+
+        Two spellings of one run compare equal: a field missing from a run saved
+        before it existed takes the value that run used (:attr:`LEGACY_FIELDS`), and
+        ``lambda_rule`` is resolved to ``"count"`` (``"auto"`` or ``"count"`` on a
+        finite H) or ``"fixed"`` (``"auto"`` on an interval, and ``"count"``, which
+        runs saved before d8404f8 silently ignored there).
+        """
+        out = {**cls.LEGACY_FIELDS, **dict(fields)}
+        rule = out.get("lambda_rule")
+        if rule in ("auto", "count", "fixed"):
+            out["lambda_rule"] = (
+                "count" if finite_tasks and rule != "fixed" else "fixed"
+            )
+        return out
 
 
 # -- data <-> model inputs -----------------------------------------------------------

@@ -28,8 +28,9 @@ from __future__ import annotations
 import dataclasses
 import logging
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -42,7 +43,7 @@ from codesign.bo.problem import DesignProblem, check_fraction
 from codesign.bo.random_search import RandomSearchConfig, run_random_search
 from codesign.bo.result import IterationRecord, OptimizationResult
 
-__all__ = ["METHODS", "Callback", "optimize"]
+__all__ = ["METHODS", "Callback", "config_mismatch", "effective_config", "optimize"]
 
 logger = logging.getLogger(__name__)
 
@@ -60,12 +61,60 @@ METHODS: dict[str, tuple[type, Callable[..., None]]] = {
 ConfigT = MTBOConfig | BOConfig | GAConfig | RandomSearchConfig
 
 
-def _resume_mismatch(saved: OptimizationResult, fresh: OptimizationResult) -> list[str]:
+def effective_config(
+    method: str, fields: Mapping[str, Any], *, finite_tasks: bool
+) -> dict[str, Any]:
+    """What the config ``fields`` of a ``method`` run (``OptimizationResult.config``)
+    ran as, on a finite H (``finite_tasks``) or an interval: two spellings of one run
+    compare equal. For ``"mtbo"`` see :meth:`MTBOConfig.effective` (fields added since
+    a run was saved, ``lambda_rule="auto"``); the other methods' fields are as given.
+
+    Example:
+        >>> old = {**dataclasses.asdict(MTBOConfig()), "lambda_rule": "count"}
+        >>> del old["task_model"]  # saved before the field existed
+        >>> fresh = dataclasses.asdict(MTBOConfig())
+        >>> a = effective_config("mtbo", old, finite_tasks=True)
+        >>> b = effective_config("mtbo", fresh, finite_tasks=True)
+        >>> sorted(k for k in a if a[k] != b[k])  # the surrogate differs, λ does not
+        ['task_model']
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; pass one of {sorted(METHODS)}")
+    effective = getattr(METHODS[method][0], "effective", None)
+    if effective is None:
+        return dict(fields)
+    return effective(fields, finite_tasks=finite_tasks)
+
+
+def config_mismatch(
+    method: str,
+    saved: Mapping[str, Any],
+    fresh: Mapping[str, Any],
+    *,
+    finite_tasks: bool,
+) -> list[str]:
+    """The config fields in which two runs of ``method`` differ, as run
+    (:func:`effective_config`); ``[]`` when they ran alike."""
+    a = effective_config(method, saved, finite_tasks=finite_tasks)
+    b = effective_config(method, fresh, finite_tasks=finite_tasks)
+    return sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+
+
+def _resume_mismatch(
+    saved: OptimizationResult, fresh: OptimizationResult, finite_tasks: bool
+) -> list[str]:
     """What differs, with the differing keys of a config or a problem:
-    ``["beta", "config (task_model)"]``."""
+    ``["beta", "config (task_model)"]``. Configs compare as run
+    (:func:`config_mismatch`): a run saved with ``lambda_rule="count"`` on a finite
+    H resumes under ``"auto"``."""
     diffs = []
     for name in ("method", "seed", "beta", "config", "problem"):
         a, b = getattr(saved, name), getattr(fresh, name)
+        if name == "config" and saved.method == fresh.method:
+            keys = config_mismatch(fresh.method, a, b, finite_tasks=finite_tasks)
+            if keys:
+                diffs.append(f"config ({', '.join(keys)})")
+            continue
         if a == b:
             continue
         if isinstance(a, dict) and isinstance(b, dict):
@@ -160,7 +209,7 @@ def optimize(
             )
         if path.exists():
             saved = OptimizationResult.load(path)
-            diffs = _resume_mismatch(saved, result)
+            diffs = _resume_mismatch(saved, result, problem.task_space.is_finite)
             if diffs:
                 raise ValueError(
                     f"cannot resume {path}: its {'; '.join(diffs)} differ from this "

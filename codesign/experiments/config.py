@@ -564,7 +564,10 @@ class DesignSettings:
         method_configs: Per-method config fields, ``{method: {field: value}}``, for
             ``MTBOConfig`` / ``BOConfig`` / ``GAConfig``; a method not listed uses
             :func:`~codesign.experiments.design.optimize_design`'s default (for MTBO
-            the count rule for λ_h).
+            the count rule for λ_h). A run in the results tree is checked against
+            these fields resolved over the method's defaults of today, as run
+            (:func:`~codesign.bo.config_mismatch`): one made under an older default
+            is a conflict, and is kept by naming the fields it ran with here.
         retest_rollouts: Rollouts per design of the ``"retest"`` kind's low-noise
             test of d_i* over the first and the last five iterations, per env id
             (the ``"stress"`` kind's tests use as many).

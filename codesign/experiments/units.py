@@ -556,11 +556,49 @@ class DesignUnit(Unit):
                 )
             return "partial" if p["partial"].exists() else "missing"
         fields = _diff(stored.get("unit", {}), self.describe())
+        made = p["result"] if p["result"].exists() else p["partial"]
+        if made.exists() and "method_config" in fields:
+            # Compared as run below: ``None`` and the fields of today's default, or
+            # an old default spelled out, are one config.
+            fields.remove("method_config")
         if fields:
             raise _mismatch(p["unit"], fields, self._files(root))
+        if made.exists():
+            self._check_method_config(made, root)
         if stored.get("complete") and p["result"].exists():
             return "complete"
         return "partial"
+
+    def _check_method_config(self, made: Path, root: Path) -> None:
+        """Refuse a run made with a config other than this unit's: ``method_config``
+        resolved over the method's defaults *today*, so a run made under an older
+        default (``method_config=None`` then and now) is not taken as this one.
+        Compared as run (:func:`~codesign.bo.optimize.config_mismatch`): to keep such
+        runs, pass the config they ran with (``DesignSettings.method_configs``)."""
+        import dataclasses
+
+        from codesign.bo import METHODS, config_mismatch, effective_config
+
+        saved = _read_json(made) or {}
+        try:
+            config = saved["config"]
+            finite = saved["problem"]["task_space"]["kind"] == "finite"
+        except (KeyError, TypeError) as exc:
+            raise _unreadable(made, exc, self._files(root)) from exc
+        fresh = dataclasses.asdict(
+            METHODS[self.method][0](**(self.method_config or {}))
+        )
+        keys = config_mismatch(self.method, config, fresh, finite_tasks=finite)
+        if keys:
+            default = "" if self.method_config else " (the method's defaults changed)"
+            as_run = effective_config(self.method, config, finite_tasks=finite)
+            ran = {k: as_run.get(k) for k in keys}
+            raise UnitConfigError(
+                f"{made} was made with another {self.method} config{default}: it "
+                f"differs in {keys} (it ran with {ran}); to keep it, pass those "
+                "fields in DesignSettings.method_configs; else use another results "
+                f"root (--root), or delete {self._files(root)} to recompute"
+            )
 
     def run(self, root: Path) -> bool:
         from codesign.experiments.design import optimize_design
@@ -636,8 +674,9 @@ class RetestUnit(Unit):
     the same successes, the same trajectories).
 
     A partial file keeps the designs already tested, and a rerun tests only the rest;
-    a stored retest whose designs no longer match the run's (the run was recomputed)
-    is stale and is recomputed.
+    a stored retest whose designs no longer match the run's, or whose tests were made
+    with a policy of other frames than the run's (``policy_frames``; the run was
+    recomputed), is stale and is recomputed.
 
     Attributes:
         env_id: The environment.
@@ -703,30 +742,43 @@ class RetestUnit(Unit):
         its = sorted(set(range(min(self.k, t))) | set(range(max(0, t - self.k), t)))
         return [(i, [float(x) for x in result.iterations[i].best_design]) for i in its]
 
-    def _wanted(self, root: Path) -> list[tuple[int, list[float]]] | None:
-        """:meth:`_ends` of the run in the tree; ``None`` if it is not there."""
+    def _wanted(self, root: Path) -> Any:
+        """The run in the tree (an :class:`~codesign.bo.OptimizationResult`);
+        ``None`` if it is not there."""
         from codesign.bo import OptimizationResult
 
         path = self.result_path(root)
         if not path.exists():
             return None
         try:
-            return self._ends(OptimizationResult.load(path))
+            result = OptimizationResult.load(path)
+            self._ends(result)
         except (KeyError, TypeError, ValueError) as exc:
             raise _unreadable(path, exc, f"{path.name} (the run)") from exc
+        return result
 
     def _stored(self, root: Path) -> dict[str, Any] | None:
         """The stored retest, if any (raises if it was made with another config)."""
         return self._checked(self.path(root))
 
     @staticmethod
-    def _is_complete(
-        stored: dict[str, Any], wanted: list[tuple[int, list[float]]] | None
-    ) -> bool:
-        if not stored.get("complete") or wanted is None:
+    def _same_policy(stored: dict[str, Any], frames: Any) -> bool:
+        """Whether the stored tests were made with a policy of ``frames`` frames
+        (the run's policy). A record from before the tests kept it (no
+        ``policy_frames``) was made beside its run, with the run's policy."""
+        made = stored.get("policy_frames")
+        return made is None or frames is None or made == frames
+
+    def _is_complete(self, stored: dict[str, Any], result: Any) -> bool:
+        """Complete: every wanted design tested, with the run's policy. A run
+        recomputed since (on a longer-trained policy, say) leaves it stale even where
+        its designs are the same."""
+        if not stored.get("complete") or result is None:
+            return False
+        if not self._same_policy(stored, result.problem.get("policy_frames")):
             return False
         got = [(r["iteration"], r["design"]) for r in stored.get("iterations", [])]
-        return got == wanted
+        return got == self._ends(result)
 
     def state(self, root: Path) -> State:
         stored = self._stored(root)
@@ -759,14 +811,18 @@ class RetestUnit(Unit):
         stored = self._stored(root)
         result = OptimizationResult.load(self.result_path(root))
         wanted = self._ends(result)
-        if stored is not None and self._is_complete(stored, wanted):
+        if stored is not None and self._is_complete(stored, result):
             return False
-        # Designs tested by an interrupted run of this unit (same config) are kept.
-        done: dict[tuple[float, ...], dict[str, Any]] = {
-            tuple(d["design"]): d
-            for d in (stored or {}).get("designs", [])
-            if d.get("n") == self.n
-        }
+        frames = result.problem.get("policy_frames")
+        # Designs tested by an interrupted run of this unit (same config, the same
+        # policy) are kept.
+        done: dict[tuple[float, ...], dict[str, Any]] = {}
+        if stored is not None and self._same_policy(stored, frames):
+            done = {
+                tuple(d["design"]): d
+                for d in stored.get("designs", [])
+                if d.get("n") == self.n
+            }
         designs: list[list[float]] = []
         for _, d in wanted:
             if d not in designs:
@@ -779,6 +835,12 @@ class RetestUnit(Unit):
                 f"{policy_key}"
             )
         policy = _load_policy(root, self.train_key, self.env_id)
+        if frames is not None and policy.frames != frames:
+            raise UnitConfigError(
+                f"{self.result_path(root)} ran with a policy of {frames} frames, but "
+                f"{policy_key} has {policy.frames}: the run is not this policy's; "
+                "recompute the run first (delete it and its unit.json)"
+            )
         evaluator = PolicyEvaluator(
             policy,
             self.env_id,
@@ -797,6 +859,7 @@ class RetestUnit(Unit):
             rec = self._record(
                 complete,
                 sigma=evaluator.sigma,
+                policy_frames=policy.frames,
                 designs=tested,
                 wall_time_s=round(time.perf_counter() - t0, 3),
             )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 
@@ -15,6 +16,8 @@ from codesign.bo import (
     OptimizationResult,
     RandomSearchConfig,
     SyntheticMultiTaskProblem,
+    config_mismatch,
+    effective_config,
     optimize,
 )
 from codesign.spaces import Constraint, DesignSpace, Parameter
@@ -202,6 +205,50 @@ def test_resume_refuses_a_different_run(fast_mtbo, finite2, tmp_path) -> None:
     # the first iterations while the file kept them all)
     with pytest.raises(ValueError, match="with budget 1: it holds 2 iterations"):
         optimize(finite2, "ga", budget=1, beta=1.0, seed=0, out_path=path, resume=True)
+
+
+def test_resume_compares_configs_as_run(fast_mtbo, finite2, tmp_path) -> None:
+    """A run saved with ``lambda_rule="count"`` resumes under ``"auto"`` (the same
+    rule on a finite H); one saved before ``task_model`` existed used BoTorch's
+    surrogate, and resumes under that one only."""
+    path = tmp_path / "run.json"
+    legacy = dataclasses.replace(fast_mtbo, lambda_rule="count", task_model="botorch")
+    optimize(finite2, "mtbo", budget=3, beta=1.0, seed=0, out_path=path, config=legacy)
+    data = json.loads(path.read_text())
+    del data["config"]["task_model"]  # as saved before the field existed
+    path.write_text(json.dumps(data))
+    auto = dataclasses.replace(fast_mtbo, lambda_rule="auto")
+
+    def resume(config: MTBOConfig) -> OptimizationResult:
+        return optimize(
+            finite2, "mtbo", budget=4, beta=1.0, seed=0, out_path=path, resume=True,
+            config=config,
+        )  # fmt: skip
+
+    with pytest.raises(ValueError, match=r"config \(task_model\) differ"):
+        resume(auto)
+    result = resume(dataclasses.replace(auto, task_model="botorch"))
+    assert len(result.iterations) == 4 and result.config["lambda_rule"] == "count"
+
+
+def test_effective_config_resolves_spellings_of_one_run() -> None:
+    fresh = dataclasses.asdict(MTBOConfig())
+    for finite, rule in [(True, "count"), (False, "fixed")]:
+        for spelled in ("auto", "count"):
+            got = effective_config(
+                "mtbo", {**fresh, "lambda_rule": spelled}, finite_tasks=finite
+            )
+            assert got["lambda_rule"] == rule
+    fixed = {**fresh, "lambda_rule": "fixed"}
+    assert effective_config("mtbo", fixed, finite_tasks=True)["lambda_rule"] == "fixed"
+    old = {k: v for k, v in fresh.items() if k != "task_model"}
+    assert effective_config("mtbo", old, finite_tasks=True)["task_model"] == "botorch"
+    assert config_mismatch("mtbo", old, fresh, finite_tasks=False) == ["task_model"]
+    ga = dataclasses.asdict(GAConfig())
+    assert effective_config("ga", ga, finite_tasks=True) == ga
+    assert config_mismatch("ga", {**ga, "mutation_rate": 0.5}, ga, finite_tasks=True)
+    with pytest.raises(ValueError, match="unknown method 'sgd'"):
+        effective_config("sgd", {}, finite_tasks=True)
 
 
 def _regret_at(result, problem, beta: float, evaluations: int) -> float:

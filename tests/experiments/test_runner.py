@@ -37,6 +37,7 @@ from codesign.experiments.units import (
     LandscapeUnit,
     RetestUnit,
     StressUnit,
+    UnitConfigError,
     box_label,
     landscape_grid,
 )
@@ -530,12 +531,11 @@ def test_retest_tests_the_first_and_last_five_designs(tree: dict) -> None:
     ev.close()
 
 
-def test_retest_resumes_and_detects_a_recomputed_run(
-    tree: dict, tmp_path: Path
-) -> None:
-    ref, root = tree["root"], tmp_path / "copy"
+def _retest_copy(tree: dict, tmp_path: Path) -> tuple[RetestUnit, Path]:
+    """The retest of VPush MTBO (w < 1) seed 0 in a copy of what it reads."""
+    root = tmp_path / "copy"
     copy_keys(
-        ref,
+        tree["root"],
         root,
         "fig5/VPush/rob1-pert1/seed0/policy.pt",
         "table1/VPush/mtbo_wlt1_b1/seed0.json",
@@ -549,6 +549,13 @@ def test_retest_resumes_and_detects_a_recomputed_run(
         design_key="table1/VPush/mtbo_wlt1_b1/seed0",
         train_key="fig5/VPush/rob1-pert1/seed0",
     )
+    return unit, root
+
+
+def test_retest_resumes_and_detects_a_recomputed_run(
+    tree: dict, tmp_path: Path
+) -> None:
+    unit, root = _retest_copy(tree, tmp_path)
     path = root / "retest/VPush/mtbo_wlt1_b1/seed0.json"
     full = json.loads(path.read_text())
     assert unit.describe() == full["unit"] and unit.state(root) == "complete"
@@ -568,6 +575,38 @@ def test_retest_resumes_and_detects_a_recomputed_run(
     run["iterations"][-1]["best_design"] = [1.0]
     run_path.write_text(json.dumps(run))
     assert unit.state(root) == "partial"
+
+
+def test_a_retest_made_with_another_policy_than_its_runs_is_stale(
+    tree: dict, tmp_path: Path
+) -> None:
+    """The tests record the policy's frames: a run recomputed on a longer-trained
+    policy leaves its retest stale even where its designs are the same, and a
+    retest refuses a run that is not the tree's policy's."""
+    unit, root = _retest_copy(tree, tmp_path)
+    path = root / "retest/VPush/mtbo_wlt1_b1/seed0.json"
+    stored = json.loads(path.read_text())
+    run_path = root / "table1/VPush/mtbo_wlt1_b1/seed0.json"
+    run = json.loads(run_path.read_text())
+    frames = run["problem"]["policy_frames"]
+    assert stored["policy_frames"] == frames > 0 and unit.state(root) == "complete"
+    del stored["policy_frames"]  # a record from before they were kept
+    path.write_text(json.dumps(stored))
+    assert unit.state(root) == "complete"
+    stored["policy_frames"] = frames // 2  # tested with a shorter-trained policy
+    path.write_text(json.dumps(stored))
+    assert unit.state(root) == "partial"
+    assert unit.run(root) is True and unit.state(root) == "complete"
+    redone = json.loads(path.read_text())
+    assert redone["policy_frames"] == frames
+    assert [d["design"] for d in redone["designs"]] == [
+        d["design"] for d in stored["designs"]
+    ]
+    run["problem"]["policy_frames"] = 2 * frames  # not the tree's policy
+    run_path.write_text(json.dumps(run))
+    assert unit.state(root) == "partial"
+    with pytest.raises(UnitConfigError, match=f"policy of {2 * frames} frames"):
+        unit.run(root)
 
 
 def test_a_window_retest_tests_its_iterations_with_the_retests_rollouts(
@@ -845,6 +884,52 @@ def test_a_record_that_cannot_be_checked_is_a_conflict_not_a_crash(
     state = plan.states(tmp_path)[f"table1/VPush/{row}/seed0"]
     assert state.startswith("conflict: ") and "has no seed0.unit.json" in state
     assert "delete seed0.json, seed0.unit.json and seed0.partial/" in state
+
+
+def test_a_run_made_under_an_older_default_config_is_a_conflict(
+    tree: dict, tmp_path: Path
+) -> None:
+    """A Table I unit left at the method's default (``method_config=None``) is
+    checked against today's default, as run: a run saved before ``task_model``
+    existed (BoTorch's surrogate) is a conflict, and is kept by spelling out the
+    config it ran with; ``lambda_rule="count"`` on a finite H is today's "auto"."""
+    import dataclasses
+
+    row, key = "mtbo_wlt1_b1", "table1/VPush/mtbo_wlt1_b1/seed0"
+    src = tree["root"] / key
+    dst = tmp_path / key
+    dst.parent.mkdir(parents=True)
+    for suffix in (".json", ".unit.json"):
+        shutil.copy(f"{src}{suffix}", f"{dst}{suffix}")
+    result = json.loads(Path(f"{dst}.json").read_text())
+    assert result["config"]["lambda_rule"] == "auto"
+
+    def state(**method_configs: dict[str, Any]) -> str:
+        config = experiment_config("table1", "smoke", rows=[row], seeds=[0])
+        design = dataclasses.replace(config.design, method_configs=method_configs)
+        plan = plan_experiment(dataclasses.replace(config, design=design))
+        return plan.states(tmp_path)[key]
+
+    assert state() == "complete"
+    result["config"]["lambda_rule"] = "count"  # the default's old spelling
+    Path(f"{dst}.json").write_text(json.dumps(result))
+    assert state() == "complete"
+    del result["config"]["task_model"]  # saved before the field existed
+    Path(f"{dst}.json").write_text(json.dumps(result))
+    said = state()
+    assert said.startswith("conflict: ") and "the method's defaults changed" in said
+    assert "differs in ['task_model'] (it ran with {'task_model': 'botorch'})" in said
+    assert "delete seed0.json, seed0.unit.json and seed0.partial/" in said
+    assert state(mtbo={"task_model": "botorch"}) == "complete"
+    said = state(mtbo={"task_model": "botorch", "lambdas": 1.0})
+    assert said.startswith("conflict: ") and "differs in ['lambdas']" in said
+    # An unfinished run is checked too: the runner would otherwise resume it under
+    # another surrogate (optimize refuses that only once the run has started).
+    partial = dst.with_name("seed0.partial") / "mtbo-seed0.json"
+    partial.parent.mkdir()
+    os.replace(f"{dst}.json", partial)
+    said = state()
+    assert said.startswith("conflict: ") and str(partial) in said
 
 
 def test_records_say_whether_the_code_was_edited(tree: dict) -> None:
