@@ -669,6 +669,34 @@ def _parse_windows(specs: list[str] | None) -> list[tuple[int, int]] | None:
     return out
 
 
+def _parse_method_configs(
+    specs: list[str] | None,
+) -> dict[str, dict[str, Any]] | None:
+    """``--method-config METHOD.FIELD=VALUE ...`` as ``{method: {field: value}}``;
+    a value is read as JSON (``2.0``, ``null``, ``[1, 3]``), else as text."""
+    if specs is None:
+        return None
+    out: dict[str, dict[str, Any]] = {}
+    for spec in specs:
+        lhs, eq, text = spec.partition("=")
+        method, dot, name = lhs.partition(".")
+        if not (eq and dot and method and name):
+            raise ValueError(
+                f"--method-config {spec!r}: write METHOD.FIELD=VALUE "
+                "(e.g. --method-config mtbo.task_model=botorch mtbo.lambdas=1.0)"
+            )
+        try:
+            value = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        if isinstance(value, list):
+            value = tuple(value)
+        if name in out.setdefault(method, {}):
+            raise ValueError(f"--method-config gives {lhs!r} twice")
+        out[method][name] = value
+    return out
+
+
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from codesign.experiments.backends import check_backend
     from codesign.experiments.runner import (
@@ -691,6 +719,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "grid": args.grid,
         "box": _parse_box(args.box),
         "windows": _parse_windows(args.windows),
+        "method_configs": _parse_method_configs(args.method_config),
     }
     if args.dry_run:
         plan = plan_experiment(args.kind, args.preset, **selection)
@@ -1024,6 +1053,15 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="START:STOP",
         help="retest: also retest the d_i* of iterations START to STOP - 1 of every "
         "run, with the retest's rollouts (files under window/)",
+    )
+    p.add_argument(
+        "--method-config",
+        nargs="+",
+        metavar="METHOD.FIELD=VALUE",
+        help="kinds with optimiser runs: a field of a method's config (MTBOConfig, "
+        "BOConfig, GAConfig) for every run of it, e.g. mtbo.task_model=botorch "
+        "(default: the method's defaults); a run in --root made with another config "
+        "is a conflict",
     )
     p.add_argument(
         "--backend",

@@ -614,6 +614,8 @@ class DesignSettings:
                     f"{name} names unknown methods {sorted(unknown)}; use "
                     f"{sorted(methods)}"
                 )
+        for method, fields in self.method_configs.items():
+            _check_method_config(method, fields)
         for name in ("method_iterations", "method_n_rollouts"):
             for method, per_env in getattr(self, name).items():
                 for env_id, value in per_env.items():
@@ -846,6 +848,27 @@ def _smoke_sigmas(env_ids: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
     }
 
 
+def _check_method_config(method: str, fields: Mapping[str, Any]) -> None:
+    """Refuse config fields that ``method``'s config class does not take, or takes
+    with another value (its own validation), naming the fields it has."""
+    import dataclasses as dc
+
+    from codesign.bo import METHODS
+
+    config_cls = METHODS[method][0]
+    known = [f.name for f in dc.fields(config_cls)]
+    unknown = sorted(set(fields) - set(known))
+    if unknown:
+        raise ValueError(
+            f"method_configs[{method!r}] has fields {unknown} that "
+            f"{config_cls.__name__} does not; it has {known}"
+        )
+    try:
+        config_cls(**fields)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"method_configs[{method!r}]: {exc}") from exc
+
+
 def experiment_config(
     kind: str,
     preset: str = "paper",
@@ -860,6 +883,7 @@ def experiment_config(
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
     windows: Sequence[tuple[int, int]] | None = None,
+    method_configs: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> ExperimentConfig:
     """The config of an experiment kind from a named preset.
 
@@ -891,6 +915,10 @@ def experiment_config(
             (``-box-<label>``).
         windows: ``retest`` only: iteration windows ``(start, stop)`` whose d_i* are
             retested too (:attr:`DesignSettings.retest_windows`).
+        method_configs: Kinds with optimiser runs only: config fields per method,
+            ``{"mtbo": {"task_model": "botorch"}}``, over the preset's
+            (:attr:`DesignSettings.method_configs`); checked against the method's
+            config class (an unknown field or a bad value is refused).
 
     Raises:
         ValueError: an unknown kind, preset, env, variant or row, or an empty list;
@@ -979,6 +1007,15 @@ def experiment_config(
         if not windows:
             raise ValueError("windows is empty; give at least one (start, stop)")
         design = dataclasses.replace(design, retest_windows=tuple(windows))
+    if method_configs is not None:
+        if kind not in DESIGN_KINDS:
+            raise ValueError(
+                f"method_configs applies to kinds {list(DESIGN_KINDS)}, not {kind!r}"
+            )
+        merged = {m: dict(f) for m, f in design.method_configs.items()}
+        for method, fields in method_configs.items():
+            merged[method] = {**merged.get(method, {}), **fields}
+        design = dataclasses.replace(design, method_configs=merged)
     return ExperimentConfig(
         kind=kind,
         preset=preset,

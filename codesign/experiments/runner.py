@@ -255,6 +255,7 @@ def plan_experiment(
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
     windows: list[tuple[int, int]] | tuple[tuple[int, int], ...] | None = None,
+    method_configs: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> ExperimentPlan:
     """The units of an experiment (nothing is run or written).
 
@@ -263,7 +264,8 @@ def plan_experiment(
             ``"factorial"``, ``"stress"``, ``"landscape"``, or a ready
             :class:`ExperimentConfig` (then the other arguments must be left out).
         preset, envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box,
-        windows: See :func:`~codesign.experiments.config.experiment_config`.
+        windows, method_configs: See
+            :func:`~codesign.experiments.config.experiment_config`.
 
     Returns:
         The plan: fig5 has training units; fig6 adds a point per σ_ε on each trained
@@ -292,6 +294,7 @@ def plan_experiment(
             grid,
             box,
             windows,
+            method_configs,
         )
         if any(a is not None for a in picked):
             raise ValueError("pass either an ExperimentConfig or selections, not both")
@@ -310,6 +313,7 @@ def plan_experiment(
             grid=grid,
             box=box,
             windows=windows,
+            method_configs=method_configs,
         )
     if config.kind in ("fig5", "fig6", "landscape"):
         train = _training_units(config, set(config.variants))
@@ -554,6 +558,7 @@ def run_experiment(
     grid: int | None = None,
     box: Mapping[str, float | tuple[float, float]] | None = None,
     windows: list[tuple[int, int]] | tuple[tuple[int, int], ...] | None = None,
+    method_configs: Mapping[str, Mapping[str, Any]] | None = None,
     root: str | Path = "results",
     backend: str = "local",
     max_workers: int = 1,
@@ -566,8 +571,8 @@ def run_experiment(
         kind: An experiment kind (:data:`~codesign.experiments.config.KINDS`) or an
             :class:`ExperimentConfig`.
         preset: ``"smoke"`` or ``"paper"`` (see :mod:`codesign.experiments.config`).
-        envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box, windows:
-            Narrow the preset's selections
+        envs, seeds, variants, rows, sigmas, rollouts, stream, grid, box, windows,
+        method_configs: Narrow the preset's selections
             (:func:`~codesign.experiments.config.experiment_config`).
         root: The results tree (``docs/results-schema.md``).
         backend: ``"local"`` (a process pool), ``"inline"`` (this process, one
@@ -607,6 +612,7 @@ def run_experiment(
         grid=grid,
         box=box,
         windows=windows,
+        method_configs=method_configs,
     )
     config = plan.config
     root_path = Path(root).resolve()

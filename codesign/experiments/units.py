@@ -585,19 +585,23 @@ class DesignUnit(Unit):
             finite = saved["problem"]["task_space"]["kind"] == "finite"
         except (KeyError, TypeError) as exc:
             raise _unreadable(made, exc, self._files(root)) from exc
-        fresh = dataclasses.asdict(
-            METHODS[self.method][0](**(self.method_config or {}))
-        )
+        fields = self.method_config or {}
+        fresh = _plain(dataclasses.asdict(METHODS[self.method][0](**fields)))
         keys = config_mismatch(self.method, config, fresh, finite_tasks=finite)
         if keys:
             default = "" if self.method_config else " (the method's defaults changed)"
             as_run = effective_config(self.method, config, finite_tasks=finite)
             ran = {k: as_run.get(k) for k in keys}
+            flags = " ".join(
+                f"{self.method}.{k}={v if isinstance(v, str) else json.dumps(v)}"
+                for k, v in ran.items()
+            )
             raise UnitConfigError(
                 f"{made} was made with another {self.method} config{default}: it "
-                f"differs in {keys} (it ran with {ran}); to keep it, pass those "
-                "fields in DesignSettings.method_configs; else use another results "
-                f"root (--root), or delete {self._files(root)} to recompute"
+                f"differs in {keys} (it ran with {ran}); to keep it, plan with "
+                f"those fields (method_configs; --method-config {flags}), else use "
+                f"another results root (--root), or delete {self._files(root)} to "
+                "recompute"
             )
 
     def run(self, root: Path) -> bool:

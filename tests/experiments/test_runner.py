@@ -829,6 +829,34 @@ def test_dry_run_plans_a_landscape_grid(
         assert says in capsys.readouterr().err
 
 
+def test_method_configs_reach_the_runs_from_the_cli(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """``--method-config METHOD.FIELD=VALUE``: values read as JSON, else text, over
+    the preset's config of that method, for its runs only; a bad spec or field is a
+    one-line error."""
+    args = ["experiment", "table1", "--preset", "smoke", "--seeds", "0"]
+    args += ["--rows", "mtbo_wlt1_b1", "ga_wlt1_b1", "--root", str(tmp_path)]
+    flags = ["--method-config", "mtbo.task_model=botorch", "mtbo.lambdas=[1, 3]"]
+    assert main([*args, *flags, "--dry-run"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    got = {u["key"]: u["unit"].get("method_config") for u in plan["units"]}
+    assert got["table1/VPush/mtbo_wlt1_b1/seed0"] == {
+        "task_model": "botorch",
+        "lambdas": [1, 3],
+    }
+    assert got["table1/VPush/ga_wlt1_b1/seed0"] is None
+    assert plan["config"]["design"]["method_configs"]["mtbo"]["task_model"] == "botorch"
+    for bad, says in [
+        (["mtbo=1"], "write METHOD.FIELD=VALUE"),
+        (["mtbo.rank=1", "mtbo.rank=2"], "gives 'mtbo.rank' twice"),
+        (["mtbo.rnak=2"], "fields ['rnak'] that MTBOConfig does not"),
+        (["mtbo.task_model=gp"], "task_model must be one of"),
+    ]:
+        assert main([*args, "--method-config", *bad, "--dry-run"]) == 2
+        assert says in capsys.readouterr().err
+
+
 def test_results_of_another_config_are_refused(tree: dict, tmp_path: Path) -> None:
     import shutil
 
@@ -893,8 +921,6 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     checked against today's default, as run: a run saved before ``task_model``
     existed (BoTorch's surrogate) is a conflict, and is kept by spelling out the
     config it ran with; ``lambda_rule="count"`` on a finite H is today's "auto"."""
-    import dataclasses
-
     row, key = "mtbo_wlt1_b1", "table1/VPush/mtbo_wlt1_b1/seed0"
     src = tree["root"] / key
     dst = tmp_path / key
@@ -905,9 +931,9 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     assert result["config"]["lambda_rule"] == "auto"
 
     def state(**method_configs: dict[str, Any]) -> str:
-        config = experiment_config("table1", "smoke", rows=[row], seeds=[0])
-        design = dataclasses.replace(config.design, method_configs=method_configs)
-        plan = plan_experiment(dataclasses.replace(config, design=design))
+        plan = plan_experiment(
+            "table1", "smoke", rows=[row], seeds=[0], method_configs=method_configs
+        )
         return plan.states(tmp_path)[key]
 
     assert state() == "complete"
@@ -919,10 +945,14 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     said = state()
     assert said.startswith("conflict: ") and "the method's defaults changed" in said
     assert "differs in ['task_model'] (it ran with {'task_model': 'botorch'})" in said
+    assert "--method-config mtbo.task_model=botorch" in said
     assert "delete seed0.json, seed0.unit.json and seed0.partial/" in said
     assert state(mtbo={"task_model": "botorch"}) == "complete"
     said = state(mtbo={"task_model": "botorch", "lambdas": 1.0})
     assert said.startswith("conflict: ") and "differs in ['lambdas']" in said
+    result["config"]["lambdas"] = [2.0, 3.0]  # a tuple, through JSON
+    Path(f"{dst}.json").write_text(json.dumps(result))
+    assert state(mtbo={"task_model": "botorch", "lambdas": (2.0, 3.0)}) == "complete"
     # An unfinished run is checked too: the runner would otherwise resume it under
     # another surrogate (optimize refuses that only once the run has started).
     partial = dst.with_name("seed0.partial") / "mtbo-seed0.json"

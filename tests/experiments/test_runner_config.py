@@ -59,6 +59,18 @@ from codesign.experiments.units import (
         (("stress", "smoke"), {"sigmas": [-0.5]}, "finite values >= 0"),
         (("fig6", "smoke"), {"sigmas": []}, "is empty"),
         (("fig6", "smoke"), {"variants": []}, "variants is empty"),
+        (("fig5", "smoke"), {"method_configs": {}}, "method_configs applies to"),
+        (("table1", "smoke"), {"method_configs": {"sgd": {}}}, "unknown methods"),
+        (
+            ("table1", "smoke"),
+            {"method_configs": {"mtbo": {"rnak": 2}}},
+            r"fields \['rnak'\] that MTBOConfig does not; it has \['n_init', 'rank'",
+        ),
+        (
+            ("table1", "smoke"),
+            {"method_configs": {"ga": {"mutation_rate": 2.0}}},
+            r"method_configs\['ga'\]: mutation_rate",
+        ),
     ],
 )
 def test_bad_configs_say_what_to_do(args: tuple, kwargs: dict, match: str) -> None:
