@@ -16,6 +16,7 @@ for variant in rob1-pert1 rob0-pert1; do
     cp "$src/policy.pt" "$src/unit.json" "$src/progress.csv" "$dst/"
   done
 done
+# With the surrogate of the runs it reruns (results/'s, made before 48a846a).
 .venv/bin/codesign experiment table1 --preset paper --env Catch --seeds 0 1 2 3 4 \
-  --root "$root" --workers "${WORKERS:-2}" --quiet
+  --method-config mtbo.task_model=botorch --root "$root" --workers "${WORKERS:-2}" --quiet
 .venv/bin/python scripts/compare_rerun.py
