@@ -589,7 +589,9 @@ class DesignUnit(Unit):
         fresh = _plain(dataclasses.asdict(METHODS[self.method][0](**fields)))
         keys = config_mismatch(self.method, config, fresh, finite_tasks=finite)
         if keys:
-            default = "" if self.method_config else " (the method's defaults changed)"
+            default = (
+                "" if self.method_config else " than this unit's, the method's default"
+            )
             as_run = effective_config(self.method, config, finite_tasks=finite)
             ran = {k: as_run.get(k) for k in keys}
             flags = " ".join(

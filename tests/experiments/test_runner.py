@@ -943,7 +943,10 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     del result["config"]["task_model"]  # saved before the field existed
     Path(f"{dst}.json").write_text(json.dumps(result))
     said = state()
-    assert said.startswith("conflict: ") and "the method's defaults changed" in said
+    assert (
+        said.startswith("conflict: ")
+        and "than this unit's, the method's default" in said
+    )
     assert "differs in ['task_model'] (it ran with {'task_model': 'botorch'})" in said
     assert "--method-config mtbo.task_model=botorch" in said
     assert "delete seed0.json, seed0.unit.json and seed0.partial/" in said
