@@ -673,7 +673,8 @@ def _parse_method_configs(
     specs: list[str] | None,
 ) -> dict[str, dict[str, Any]] | None:
     """``--method-config METHOD.FIELD=VALUE ...`` as ``{method: {field: value}}``;
-    a value is read as JSON (``2.0``, ``null``, ``[1, 3]``), else as text."""
+    a value is read as JSON (``2.0``, ``true``, ``null``, ``[1,3]``), else as text
+    (``botorch``); a value of another type than its field's is refused later."""
     if specs is None:
         return None
     out: dict[str, dict[str, Any]] = {}
@@ -682,8 +683,9 @@ def _parse_method_configs(
         method, dot, name = lhs.partition(".")
         if not (eq and dot and method and name):
             raise ValueError(
-                f"--method-config {spec!r}: write METHOD.FIELD=VALUE "
-                "(e.g. --method-config mtbo.task_model=botorch mtbo.lambdas=1.0)"
+                f"--method-config {spec!r}: write METHOD.FIELD=VALUE, the value as "
+                "JSON (e.g. --method-config mtbo.task_model=botorch mtbo.lambdas=1.0 "
+                "ga.elitism=true)"
             )
         try:
             value = json.loads(text)

@@ -73,6 +73,14 @@ class GAConfig:
 
     def __post_init__(self) -> None:
         check_int("population_size", self.population_size, 2)
+        if isinstance(self.mutation_rate, bool) or not isinstance(
+            self.mutation_rate, int | float
+        ):
+            raise ValueError(
+                f"mutation_rate must be a number, got {self.mutation_rate!r}"
+            )
+        if not isinstance(self.elitism, bool):
+            raise ValueError(f"elitism must be True or False, got {self.elitism!r}")
         if not 0.0 <= float(self.mutation_rate) <= 1.0:
             raise ValueError(
                 "mutation_rate must be a probability in [0, 1], got "

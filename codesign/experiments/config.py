@@ -848,10 +848,43 @@ def _smoke_sigmas(env_ids: tuple[str, ...]) -> dict[str, tuple[float, ...]]:
     }
 
 
+def _fits(value: Any, hint: Any) -> bool:
+    """Whether a (JSON-typed) value is of a config field's annotated type: ``bool``,
+    ``int``, ``float`` (an int too), ``str``, ``None``, ``Literal``, unions and
+    ``tuple[X, ...]`` (a list too). Other annotations are not checked."""
+    import types
+    import typing
+
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if hint is type(None):
+        return value is None
+    if hint is bool:
+        return isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if hint is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if hint is str:
+        return isinstance(value, str)
+    if origin is typing.Literal:
+        return any(value == a and type(value) is type(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        return any(_fits(value, a) for a in args)
+    if origin is tuple:
+        if not isinstance(value, tuple | list):
+            return False
+        if len(args) == 2 and args[1] is Ellipsis:
+            return all(_fits(v, args[0]) for v in value)
+        return len(value) == len(args) and all(map(_fits, value, args))
+    return True
+
+
 def _check_method_config(method: str, fields: Mapping[str, Any]) -> None:
-    """Refuse config fields that ``method``'s config class does not take, or takes
-    with another value (its own validation), naming the fields it has."""
+    """Refuse config fields that ``method``'s config class does not take (naming the
+    fields it has), a value its own validation refuses, or one not of its field's
+    annotated type (``"2"`` for an int)."""
     import dataclasses as dc
+    import typing
 
     from codesign.bo import METHODS
 
@@ -863,6 +896,16 @@ def _check_method_config(method: str, fields: Mapping[str, Any]) -> None:
             f"method_configs[{method!r}] has fields {unknown} that "
             f"{config_cls.__name__} does not; it has {known}"
         )
+    hints = typing.get_type_hints(config_cls)
+    for name, value in fields.items():
+        # A Literal's choices are named better by the class's own check, below.
+        if typing.get_origin(hints[name]) is typing.Literal:
+            continue
+        if not _fits(value, hints[name]):
+            raise ValueError(
+                f"method_configs[{method!r}][{name!r}] = {value!r} is not of "
+                f"{config_cls.__name__}.{name}'s type {hints[name]}"
+            )
     try:
         config_cls(**fields)
     except (TypeError, ValueError) as exc:

@@ -593,17 +593,31 @@ class DesignUnit(Unit):
                 "" if self.method_config else " than this unit's, the method's default"
             )
             as_run = effective_config(self.method, config, finite_tasks=finite)
-            ran = {k: as_run.get(k) for k in keys}
-            flags = " ".join(
-                f"{self.method}.{k}={v if isinstance(v, str) else json.dumps(v)}"
-                for k, v in ran.items()
-            )
+            ran = {k: as_run.get(k, "<not saved>") for k in keys}
+            gone = [k for k in keys if k not in fresh or k not in as_run]
+            if gone:
+                keep = (
+                    f"it cannot be kept: {gone} are not fields of today's "
+                    f"{self.method} config, or were not saved with the run; use"
+                )
+            else:
+                flags = " ".join(
+                    f"{self.method}.{k}="
+                    + (
+                        v
+                        if isinstance(v, str)
+                        else json.dumps(v, separators=(",", ":"))
+                    )
+                    for k, v in ran.items()
+                )
+                keep = (
+                    "to keep it, plan with those fields (method_configs; "
+                    f"--method-config {flags}), else use"
+                )
             raise UnitConfigError(
                 f"{made} was made with another {self.method} config{default}: it "
-                f"differs in {keys} (it ran with {ran}); to keep it, plan with "
-                f"those fields (method_configs; --method-config {flags}), else use "
-                f"another results root (--root), or delete {self._files(root)} to "
-                "recompute"
+                f"differs in {keys} (it ran with {ran}); {keep} another results "
+                f"root (--root), or delete {self._files(root)} to recompute"
             )
 
     def run(self, root: Path) -> bool:

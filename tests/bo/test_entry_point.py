@@ -77,6 +77,8 @@ def test_bad_seed_config_type_and_resume_without_path(finite2) -> None:
             "task_grid_size must be an integer >= 2",
         ),
         (lambda: GAConfig(mutation_rate=1.5), r"mutation_rate must be a probability"),
+        (lambda: GAConfig(mutation_rate=".5"), "mutation_rate must be a number"),
+        (lambda: GAConfig(elitism="False"), "elitism must be True or False"),
         (
             lambda: GAConfig(population_size=1),
             "population_size must be an integer >= 2",

@@ -837,7 +837,7 @@ def test_method_configs_reach_the_runs_from_the_cli(
     one-line error."""
     args = ["experiment", "table1", "--preset", "smoke", "--seeds", "0"]
     args += ["--rows", "mtbo_wlt1_b1", "ga_wlt1_b1", "--root", str(tmp_path)]
-    flags = ["--method-config", "mtbo.task_model=botorch", "mtbo.lambdas=[1, 3]"]
+    flags = ["--method-config", "mtbo.task_model=botorch", "mtbo.lambdas=[1,3]"]
     assert main([*args, *flags, "--dry-run"]) == 0
     plan = json.loads(capsys.readouterr().out)
     got = {u["key"]: u["unit"].get("method_config") for u in plan["units"]}
@@ -852,6 +852,8 @@ def test_method_configs_reach_the_runs_from_the_cli(
         (["mtbo.rank=1", "mtbo.rank=2"], "gives 'mtbo.rank' twice"),
         (["mtbo.rnak=2"], "fields ['rnak'] that MTBOConfig does not"),
         (["mtbo.task_model=gp"], "task_model must be one of"),
+        (["ga.elitism=False"], "'False' is not of GAConfig.elitism's type"),
+        (["bo.ucb_beta=4x"], "'4x' is not of BOConfig.ucb_beta's type <class 'float'>"),
     ]:
         assert main([*args, "--method-config", *bad, "--dry-run"]) == 2
         assert says in capsys.readouterr().err
@@ -949,6 +951,12 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     )
     assert "differs in ['task_model'] (it ran with {'task_model': 'botorch'})" in said
     assert "--method-config mtbo.task_model=botorch" in said
+    result["config"]["lambdas"] = [2.0, 3.0]
+    Path(f"{dst}.json").write_text(json.dumps(result))
+    said = state(mtbo={"task_model": "botorch"})  # the flag pastes as one argument
+    assert "--method-config mtbo.lambdas=[2.0,3.0])" in said
+    result["config"]["lambdas"] = 2.0
+    Path(f"{dst}.json").write_text(json.dumps(result))
     assert "delete seed0.json, seed0.unit.json and seed0.partial/" in said
     assert state(mtbo={"task_model": "botorch"}) == "complete"
     said = state(mtbo={"task_model": "botorch", "lambdas": 1.0})
