@@ -557,9 +557,13 @@ class DesignUnit(Unit):
             return "partial" if p["partial"].exists() else "missing"
         fields = _diff(stored.get("unit", {}), self.describe())
         made = p["result"] if p["result"].exists() else p["partial"]
-        if made.exists() and "method_config" in fields:
+        if "method_config" in fields and (
+            made.exists() or self._same_config(stored.get("unit", {}))
+        ):
             # Compared as run below: ``None`` and the fields of today's default, or
-            # an old default spelled out, are one config.
+            # an old default spelled out, are one config. With nothing made yet
+            # (killed before its first iteration), both are resolved over today's
+            # defaults instead.
             fields.remove("method_config")
         if fields:
             raise _mismatch(p["unit"], fields, self._files(root))
@@ -568,6 +572,26 @@ class DesignUnit(Unit):
         if stored.get("complete") and p["result"].exists():
             return "complete"
         return "partial"
+
+    def _same_config(self, stored_unit: dict[str, Any]) -> bool:
+        """Whether a stored plan's ``method_config`` and this unit's are one config
+        once both are resolved over the method's defaults today (``None``, ``{}`` and
+        today's default spelled out are the same). A stored config that today's class
+        no longer takes is another config."""
+        import dataclasses
+
+        from codesign.bo import METHODS
+
+        cls = METHODS[self.method][0]
+        try:
+            saved = stored_unit.get("method_config") or {}
+            old = cls(  # through JSON: a tuple came back as a list
+                **{k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()}
+            )
+        except (AttributeError, TypeError, ValueError):
+            return False
+        new = cls(**(self.method_config or {}))
+        return _plain(dataclasses.asdict(old)) == _plain(dataclasses.asdict(new))
 
     def _check_method_config(self, made: Path, root: Path) -> None:
         """Refuse a run made with a config other than this unit's: ``method_config``

@@ -971,6 +971,14 @@ def test_a_run_made_under_an_older_default_config_is_a_conflict(
     os.replace(f"{dst}.json", partial)
     said = state()
     assert said.startswith("conflict: ") and str(partial) in said
+    # Killed before its first iteration, nothing is made: the plans' configs are
+    # compared resolved over today's defaults, so the default spelled out is the
+    # same unit, and another config still a conflict.
+    shutil.rmtree(partial.parent)
+    assert state() == "partial"
+    assert state(mtbo={"task_model": "correlation"}) == "partial"
+    said = state(mtbo={"task_model": "botorch"})
+    assert said.startswith("conflict: ") and "method_config" in said
 
 
 def test_records_say_whether_the_code_was_edited(tree: dict) -> None:
