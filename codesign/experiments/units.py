@@ -573,25 +573,26 @@ class DesignUnit(Unit):
             return "complete"
         return "partial"
 
+    def _resolved(self, fields: Mapping[str, Any]) -> dict[str, Any]:
+        """``fields`` resolved over the method's config defaults of today, as JSON
+        would store it (a list given back as a tuple, as it went in)."""
+        import dataclasses
+
+        from codesign.bo import METHODS
+
+        tuples = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+        return _plain(dataclasses.asdict(METHODS[self.method][0](**tuples)))
+
     def _same_config(self, stored_unit: dict[str, Any]) -> bool:
         """Whether a stored plan's ``method_config`` and this unit's are one config
         once both are resolved over the method's defaults today (``None``, ``{}`` and
         today's default spelled out are the same). A stored config that today's class
         no longer takes is another config."""
-        import dataclasses
-
-        from codesign.bo import METHODS
-
-        cls = METHODS[self.method][0]
         try:
-            saved = stored_unit.get("method_config") or {}
-            old = cls(  # through JSON: a tuple came back as a list
-                **{k: tuple(v) if isinstance(v, list) else v for k, v in saved.items()}
-            )
+            old = self._resolved(stored_unit.get("method_config") or {})
         except (AttributeError, TypeError, ValueError):
             return False
-        new = cls(**(self.method_config or {}))
-        return _plain(dataclasses.asdict(old)) == _plain(dataclasses.asdict(new))
+        return old == self._resolved(self.method_config or {})
 
     def _check_method_config(self, made: Path, root: Path) -> None:
         """Refuse a run made with a config other than this unit's: ``method_config``
@@ -599,9 +600,7 @@ class DesignUnit(Unit):
         default (``method_config=None`` then and now) is not taken as this one.
         Compared as run (:func:`~codesign.bo.optimize.config_mismatch`): to keep such
         runs, pass the config they ran with (``DesignSettings.method_configs``)."""
-        import dataclasses
-
-        from codesign.bo import METHODS, config_mismatch, effective_config
+        from codesign.bo import config_mismatch, effective_config
 
         saved = _read_json(made) or {}
         try:
@@ -609,8 +608,7 @@ class DesignUnit(Unit):
             finite = saved["problem"]["task_space"]["kind"] == "finite"
         except (KeyError, TypeError) as exc:
             raise _unreadable(made, exc, self._files(root)) from exc
-        fields = self.method_config or {}
-        fresh = _plain(dataclasses.asdict(METHODS[self.method][0](**fields)))
+        fresh = self._resolved(self.method_config or {})
         keys = config_mismatch(self.method, config, fresh, finite_tasks=finite)
         if keys:
             default = (
