@@ -16,7 +16,9 @@ normaliser (2026-12-24_fixed_trainer_table1.md): both policies' training against
 committed ones, the w = 1 rows' Q_e5 against the committed runs, claim (a) and the
 cells against the paper, ``comparison_fixed_trainer_ENV.json``; with ``--ten-seeds``
 the same at seeds 0-9 (2026-12-24_fixed_trainer_catch_ten_seeds.md),
-``comparison_fixed_trainer_ENV_seeds0-9.json``.
+``comparison_fixed_trainer_ENV_seeds0-9.json`` (VPush's:
+2026-12-24_fixed_trainer_vpush_ten_seeds.md). Each also lists the new cells below the
+paper's with a one-sided Welch test against the paper's mean and std.
 
 ``--claim-a-task-model``: claim (a) for MTBO with the fixed surrogate
 (``results/task_model``, same pre-registration), ``comparison_claim_a.json`` there.
@@ -271,6 +273,9 @@ def fixed_trainer(env: str, seeds=SEEDS) -> int:
     pairs = {m: (f"{m}_wlt1_b1", f"{m}_w1_b1") for m in ("mtbo", "bo", "ga")}
     claim = analysis.claim_a(None, metrics=("q_e5",), per_seed=per_new, pairs=pairs)
     cells = _cells(env, ROWS, old, new, seeds)
+    # The new cells below the paper's, each with a one-sided Welch test against the
+    # paper's mean and std (the primary of 2026-12-24_fixed_trainer_vpush_ten_seeds.md).
+    short = analysis.paper_shortfalls(analysis.table1(NEW, envs=[env_id], seeds=seeds))
     report = {
         "seeds": seeds,
         "training": trained,
@@ -278,6 +283,7 @@ def fixed_trainer(env: str, seeds=SEEDS) -> int:
         "claim_a": json.loads(claim.to_json(orient="records")),
         "cells": cells,
         "at_or_above_paper": _at_or_above(cells),
+        "paper_shortfalls": json.loads(short.to_json(orient="records")),
     }
     tag = "" if seeds == list(SEEDS) else f"_seeds{min(seeds)}-{max(seeds)}"
     out = NEW / f"comparison_fixed_trainer_{env}{tag}.json"
@@ -293,6 +299,11 @@ def fixed_trainer(env: str, seeds=SEEDS) -> int:
             f"Welch p {_p(r['welch_p'])}"
         )
     _print_cells(report)
+    for r in report["paper_shortfalls"]:
+        print(
+            f"short: {r['row']} {r['quantity']} {r['ours']:.3f} against the paper's "
+            f"{r['paper']:.2f} (n {r['n_seeds']}), one-sided Welch p {_p(r['welch_p'])}"
+        )
     return 0
 
 
