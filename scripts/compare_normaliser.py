@@ -17,8 +17,9 @@ committed ones, the w = 1 rows' Q_e5 against the committed runs, claim (a) and t
 cells against the paper, ``comparison_fixed_trainer_ENV.json``; with ``--ten-seeds``
 the same at seeds 0-9 (2026-12-24_fixed_trainer_catch_ten_seeds.md),
 ``comparison_fixed_trainer_ENV_seeds0-9.json`` (VPush's:
-2026-12-24_fixed_trainer_vpush_ten_seeds.md). Each also lists the new cells below the
-paper's with a one-sided Welch test against the paper's mean and std.
+2026-12-24_fixed_trainer_vpush_ten_seeds.md; Panda UPush's:
+2026-12-24_fixed_trainer_pandaupush_ten_seeds.md). Each also lists the new cells
+below the paper's with a one-sided Welch test against the paper's mean and std.
 
 ``--claim-a-task-model``: claim (a) for MTBO with the fixed surrogate
 (``results/task_model``, same pre-registration), ``comparison_claim_a.json`` there.
@@ -218,9 +219,12 @@ W1 = ROWS[len(W_LT1) :]
 def _baseline_tree(env: str, row: str, seed: int = 0) -> Path:
     """Where the row's run on the committed policies is, made by the package as it is
     otherwise: MTBO with the fixed surrogate, Catch's BO and GA on this VM's kernels
-    (seeds 5-9: results/more_seeds, made on earlier VMs)."""
+    (seeds 5-9: results/more_seeds, made on earlier VMs). Panda UPush's MTBO runs with
+    the fixed surrogate are at seeds 0-4 only, so its seeds 5-9 are the old surrogate's
+    (results/more_seeds; 2026-12-24_fixed_trainer_pandaupush_ten_seeds.md)."""
     if row.startswith("mtbo") and env != "Scoop":
-        return ROOT / "task_model"
+        if not (env == "PandaUPush" and seed >= 5):
+            return ROOT / "task_model"
     if seed >= 5:
         return ROOT / "more_seeds"
     if env == "Catch":
