@@ -42,6 +42,9 @@ from codesign.experiments import analysis
 ROOT = Path(__file__).resolve().parents[1] / "results"
 NEW = ROOT / "normaliser"
 SEEDS = range(5)
+# The seeds of MTBO's runs with the fixed surrogate (results/task_model), per env;
+# Scoop has none (its task is an interval, whose surrogate did not change).
+TASK_MODEL_SEEDS = {"Catch": range(10), "VPush": range(10), "PandaUPush": SEEDS}
 
 
 def _per_seed(
@@ -219,12 +222,11 @@ W1 = ROWS[len(W_LT1) :]
 def _baseline_tree(env: str, row: str, seed: int = 0) -> Path:
     """Where the row's run on the committed policies is, made by the package as it is
     otherwise: MTBO with the fixed surrogate, Catch's BO and GA on this VM's kernels
-    (seeds 5-9: results/more_seeds, made on earlier VMs). Panda UPush's MTBO runs with
-    the fixed surrogate are at seeds 0-4 only, so its seeds 5-9 are the old surrogate's
-    (results/more_seeds; 2026-12-24_fixed_trainer_pandaupush_ten_seeds.md)."""
-    if row.startswith("mtbo") and env != "Scoop":
-        if not (env == "PandaUPush" and seed >= 5):
-            return ROOT / "task_model"
+    (seeds 5-9: results/more_seeds, made on earlier VMs). An MTBO seed with no run of
+    the fixed surrogate (Panda UPush's 5-9) is the old surrogate's
+    (2026-12-24_fixed_trainer_pandaupush_ten_seeds.md)."""
+    if row.startswith("mtbo") and seed in TASK_MODEL_SEEDS.get(env, ()):
+        return ROOT / "task_model"
     if seed >= 5:
         return ROOT / "more_seeds"
     if env == "Catch":
@@ -322,11 +324,7 @@ def claim_a_task_model() -> int:
     from codesign.envs import own_env_id
 
     rows = []
-    for env, seeds in (
-        ("Catch", range(10)),
-        ("VPush", range(10)),
-        ("PandaUPush", SEEDS),
-    ):
+    for env, seeds in TASK_MODEL_SEEDS.items():
         per = analysis.table1_seeds(ROOT / "task_model", envs=[own_env_id(env)])
         per = per[per["seed"].isin(list(seeds))]
         r = analysis.claim_a(
