@@ -102,6 +102,7 @@ __all__ = [
     "fig5_runs",
     "fig6_curves",
     "fig6_points",
+    "fig6_sweep_means",
     "fig7_snapshots",
     "final_designs",
     "iteration_seeds",
@@ -2587,11 +2588,42 @@ def _seed_rates(points: pd.DataFrame, sigmas: Sequence[float]) -> np.ndarray:
     return sel.groupby("seed")["success_rate"].mean().to_numpy(dtype=float)
 
 
+def fig6_sweep_means(
+    root: Roots,
+    *,
+    envs: Iterable[str] | None = None,
+    seeds: Iterable[int] | None = None,
+) -> pd.DataFrame:
+    """Per (env, variant, seed), the mean success rate over its complete σ > 0 Fig. 6
+    points: the number claim (b)'s ``"sweep"`` aggregate compares, one per policy.
+
+    ``root`` is one results tree or several (:func:`fig6_points`); ``seeds`` keeps
+    only those seeds (default: all).
+
+    Returns:
+        Columns ``env``, ``variant``, ``seed``, ``n_sigmas`` (the σ > 0 points
+        averaged; compare two policies' means only where it is equal) and
+        ``sweep_mean``, in :func:`fig6_points`' order.
+    """
+    cols = ["env", "variant", "seed", "n_sigmas", "sweep_mean"]
+    pts = fig6_points(root, envs=envs)
+    if pts.empty:
+        return pd.DataFrame(columns=cols)
+    keep = pts["complete"].astype(bool) & (pts["sigma"] > 0)
+    if seeds is not None:
+        keep &= pts["seed"].isin(_seed_set(seeds))
+    g = pts.loc[keep].groupby(["env", "variant", "seed"], sort=False)["success_rate"]
+    out = g.agg(n_sigmas="size", sweep_mean="mean").reset_index()
+    out["n_sigmas"] = out["n_sigmas"].astype(int)
+    return out[cols]
+
+
 def claim_b(
     root: Roots,
     *,
     envs: Iterable[str] | None = None,
     reference: str = "rob1-pert1",
+    seeds: Iterable[int] | None = None,
 ) -> pd.DataFrame:
     """Claim (b): the (w_rob > 0, σ_ε > 0) policies succeed more under disturbance.
 
@@ -2600,7 +2632,8 @@ def claim_b(
     ``"train"`` = the success rate at the sweep point nearest the env's training σ_ε
     (:data:`~codesign.experiments.paper.PAPER_TRAIN_SIGMA`; column ``sigma``). H1: the
     reference variant is greater (one-sided), against each other variant. ``root``
-    is one results tree or several (:func:`fig6_points`).
+    is one results tree or several (:func:`fig6_points`); ``seeds`` keeps only those
+    seeds of every variant (default: all).
 
     Returns:
         One row per (env, other variant, aggregate): ``sigma`` (``nan`` for the sweep),
@@ -2609,6 +2642,8 @@ def claim_b(
     """
     pts = fig6_points(root, envs=envs)
     pts = pts.loc[pts["complete"].astype(bool)]
+    if seeds is not None:
+        pts = pts.loc[pts["seed"].isin(_seed_set(seeds))]
     out = []
     for env, g in pts.groupby("env", sort=False):
         ref = g[g["variant"] == reference]

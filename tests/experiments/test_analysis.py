@@ -299,6 +299,24 @@ def test_claim_b_direction(tree: Path) -> None:
     assert (flipped["diff"] < 0).all() and (flipped["welch_p"] > 0.9).all()
 
 
+def test_claim_b_seeds_and_sweep_means(tree: Path) -> None:
+    m = analysis.fig6_sweep_means(tree).set_index(["variant", "seed"])
+    # The per-seed numbers claim (b)'s sweep aggregate compares (σ = 0.5 and 0.9).
+    assert m.loc["rob1-pert1", "sweep_mean"].tolist() == pytest.approx([0.75, 0.7, 0.8])
+    assert (m["n_sigmas"] == 2).all()
+    variants = {"rob1-pert1", "rob0-pert1", "rob1-pert0", "rob0-pert0"}
+    assert set(m.index.levels[0]) == variants
+    two = analysis.fig6_sweep_means(tree, seeds=[0, 2])
+    assert sorted(set(two["seed"])) == [0, 2] and len(two) == 8
+    assert analysis.fig6_sweep_means(tree, envs=["Catch"]).empty
+    b = analysis.claim_b(tree, seeds=[0, 2])
+    assert (b["n_ref"] == 2).all() and (b["n_other"] == 2).all()
+    sweep = b[(b["aggregate"] == "sweep") & (b["other"] == "rob0-pert1")].iloc[0]
+    assert sweep["mean_ref"] == pytest.approx(np.mean([0.75, 0.8]))
+    with pytest.raises(ValueError, match="seeds"):
+        analysis.claim_b(tree, seeds=[])
+
+
 def test_claim_c_direction_and_censoring(tree: Path) -> None:
     c = analysis.claim_c(tree).iloc[0]
     assert c["target"] == pytest.approx(np.mean([0.9, 0.8, 0.8]))
