@@ -105,6 +105,7 @@ __all__ = [
     "fig6_sweep_means",
     "fig7_snapshots",
     "final_designs",
+    "holm",
     "iteration_seeds",
     "landscape",
     "landscape_coordinates",
@@ -337,6 +338,33 @@ def _seed_set(seeds: Iterable[int]) -> set[int]:
 # =====================================================================================
 # Fig. 5: success rate over training frames
 # =====================================================================================
+def _fig5_seed_dirs(
+    root: Path, envs: Iterable[str] | None
+) -> Iterator[tuple[str, str, int, Path, bool]]:
+    """Every Fig. 5 training unit under ``<root>/fig5``: (env, variant, seed, its
+    folder, whether its ``unit.json`` says complete), for each seed folder with a
+    ``unit.json`` or a ``progress.csv``."""
+    for env in _envs(root, "fig5", envs):
+        base = root / "fig5" / env
+        for variant in _cells(base, [v.name for v in PAPER_VARIANTS]):
+            for seed_dir in _subdirs(base / variant):
+                seed = _seed_of(seed_dir.name)
+                unit_path = seed_dir / "unit.json"
+                if seed is None or not (
+                    unit_path.exists() or (seed_dir / "progress.csv").exists()
+                ):
+                    continue
+                unit = _read_json(unit_path) or {}
+                yield env, variant, seed, seed_dir, bool(unit.get("complete", False))
+
+
+def _fig5_units(root: Path, envs: Iterable[str] | None) -> pd.DataFrame:
+    """Every Fig. 5 training unit, whether or not it has logged a success rate yet:
+    columns ``env``, ``variant``, ``seed``, ``complete``."""
+    rows = [u[:3] + u[4:] for u in _fig5_seed_dirs(root, envs)]
+    return pd.DataFrame(rows, columns=["env", "variant", "seed", "complete"])
+
+
 def fig5_runs(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.DataFrame:
     """Every training log under ``<root>/fig5``, long format.
 
@@ -345,29 +373,22 @@ def fig5_runs(root: str | Path, *, envs: Iterable[str] | None = None) -> pd.Data
         ``variant``, ``seed``, ``complete`` (the unit's ``unit.json`` says so),
         ``frames`` and ``success_rate_100``.
     """
-    root = Path(root)
     rows: list[dict[str, Any]] = []
-    for env in _envs(root, "fig5", envs):
-        base = root / "fig5" / env
-        for variant in _cells(base, [v.name for v in PAPER_VARIANTS]):
-            for seed_dir in _subdirs(base / variant):
-                seed = _seed_of(seed_dir.name)
-                log_path = seed_dir / "progress.csv"
-                if seed is None or not log_path.exists():
-                    continue
-                unit = _read_json(seed_dir / "unit.json") or {}
-                complete = bool(unit.get("complete", False))
-                for frames, rate in _read_progress(log_path):
-                    rows.append(
-                        dict(
-                            env=env,
-                            variant=variant,
-                            seed=seed,
-                            complete=complete,
-                            frames=frames,
-                            success_rate_100=rate,
-                        )
-                    )
+    for env, variant, seed, seed_dir, complete in _fig5_seed_dirs(Path(root), envs):
+        log_path = seed_dir / "progress.csv"
+        if not log_path.exists():
+            continue
+        for frames, rate in _read_progress(log_path):
+            rows.append(
+                dict(
+                    env=env,
+                    variant=variant,
+                    seed=seed,
+                    complete=complete,
+                    frames=frames,
+                    success_rate_100=rate,
+                )
+            )
     cols = ["env", "variant", "seed", "complete", "frames", "success_rate_100"]
     return pd.DataFrame(rows, columns=cols)
 
@@ -391,6 +412,7 @@ def fig5_curves(
     envs: Iterable[str] | None = None,
     n_points: int = 101,
     complete_only: bool = False,
+    seeds: Iterable[int] | None = None,
 ) -> pd.DataFrame:
     """Fig. 5's curves: success rate against frames, mean and std over seeds.
 
@@ -405,6 +427,8 @@ def fig5_curves(
         envs: Env ids or short names (default: every env in the tree).
         n_points: Grid size.
         complete_only: Use only seeds whose unit is complete.
+        seeds: Use only these seeds of every variant (default: all). The grid spans
+            the frames the kept seeds logged.
 
     Returns:
         Columns ``env``, ``variant``, ``frames``, ``mean``, ``std`` (ddof 1; NaN with
@@ -413,6 +437,8 @@ def fig5_curves(
     runs = fig5_runs(root, envs=envs)
     if complete_only:
         runs = runs.loc[runs["complete"].astype(bool)]
+    if seeds is not None:
+        runs = runs.loc[runs["seed"].isin(_seed_set(seeds))]
     out = []
     for env, env_runs in runs.groupby("env", sort=False):
         grid = np.linspace(0.0, float(env_runs["frames"].max()), n_points)
@@ -510,10 +536,12 @@ def fig6_curves(
     *,
     envs: Iterable[str] | None = None,
     complete_only: bool = True,
+    seeds: Iterable[int] | None = None,
 ) -> pd.DataFrame:
     """Fig. 6's curves: per env, variant and σ, success rate over seeds.
 
-    ``root`` is one results tree or several (:func:`fig6_points`).
+    ``root`` is one results tree or several (:func:`fig6_points`); ``seeds`` keeps
+    only those seeds of every variant (default: all).
 
     Returns:
         Columns ``env``, ``variant``, ``sigma``, ``mean`` and ``std`` (over the seeds'
@@ -524,6 +552,8 @@ def fig6_curves(
     pts = fig6_points(root, envs=envs)
     if complete_only:
         pts = pts.loc[pts["complete"].astype(bool)]
+    if seeds is not None:
+        pts = pts.loc[pts["seed"].isin(_seed_set(seeds))]
     rows = []
     for (env, variant, sigma), g in pts.groupby(
         ["env", "variant", "sigma"], sort=False
@@ -2618,6 +2648,26 @@ def fig6_sweep_means(
     return out[cols]
 
 
+def holm(p_values: ArrayLike) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values, in their order.
+
+    The k-th smallest of m p-values is multiplied by m - k + 1 (k from 1), the
+    products are made non-decreasing in that order and capped at 1; a test is rejected
+    at level α where its adjusted p is below α. NaN stays NaN and is not counted in m.
+    """
+    p = np.asarray(p_values, dtype=float)
+    if p.ndim != 1:
+        raise ValueError(f"p_values must be one-dimensional, got shape {p.shape}")
+    if np.any((p < 0) | (p > 1)):
+        raise ValueError(f"p-values must lie in [0, 1], got {p.tolist()}")
+    out = np.full(p.shape, math.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    order = ok[np.argsort(p[ok], kind="stable")]
+    m = order.size
+    out[order] = np.minimum(np.maximum.accumulate(p[order] * (m - np.arange(m))), 1.0)
+    return out
+
+
 def claim_b(
     root: Roots,
     *,
@@ -2894,7 +2944,7 @@ def coverage(
     else:
         found = {e for k in ("fig5", "fig6", "table1") for e in _envs(root, k, None)}
         env_list = sorted(found, key=_env_key)
-    f5 = fig5_runs(root, envs=env_list).drop_duplicates(["env", "variant", "seed"])
+    f5 = _fig5_units(root, env_list)
     f6 = fig6_points(root, envs=env_list)
     t1 = table1_seeds(root, envs=env_list)
     variants = [v.name for v in PAPER_VARIANTS]

@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from results_tree import BUDGET, HIST, make_tree, write_landscape, write_result
+from results_tree import (
+    BUDGET,
+    HIST,
+    make_tree,
+    write_landscape,
+    write_progress,
+    write_result,
+)
 from scipy import stats
 
 from codesign.experiments import analysis, paper
@@ -203,6 +210,19 @@ def test_coverage_reports_missing_partial_complete(tree: Path) -> None:
     assert (s5["missing"] >= 1).all()
 
 
+def test_coverage_counts_a_training_that_logged_no_success_rate(tmp_path: Path) -> None:
+    # A short training (a smoke preset's) finishes before any episode does: its log
+    # has no success rate, but the unit is complete, and another is only started.
+    for seed, complete in ((0, True), (1, False)):
+        d = tmp_path / "fig5" / "VPush" / "rob1-pert1" / f"seed{seed}"
+        write_progress(d / "progress.csv", [100, 200], [math.nan, math.nan])
+        (d / "unit.json").write_text(json.dumps({"complete": complete}))
+    assert analysis.fig5_runs(tmp_path).empty
+    s = analysis.coverage_summary(analysis.coverage(tmp_path, seeds=[0, 1, 2]))
+    row = s.set_index(["kind", "cell"]).loc[("fig5", "rob1-pert1")]
+    assert row[["complete", "partial", "missing"]].tolist() == [1, 1, 1]
+
+
 def test_n_roll_summary(tree: Path) -> None:
     s = analysis.n_roll_summary(analysis.table1(tree)).set_index("method")
     # MTBO's w < 1 cells: mtbo_wlt1_b0 (no data) and mtbo_wlt1_b1 (75).
@@ -242,6 +262,14 @@ def test_fig5_curves(tree: Path) -> None:
     assert v.loc[100.0, "n_seeds"] == 0  # no finished episode in the first batch
     done = analysis.fig5_curves(tree, n_points=7, complete_only=True)
     assert done[done["variant"] == "rob1-pert1"]["n_seeds"].max() == 2
+    # Seeds 1 and 2 only: at 300 frames 0.2 + 0.05 seed + 0.3 -> 0.55 and 0.6.
+    two = analysis.fig5_curves(tree, n_points=7, seeds=[1, 2])
+    w = two[two["variant"] == "rob1-pert1"].set_index("frames")
+    assert w.loc[300.0, "mean"] == pytest.approx(0.575)
+    assert w.loc[300.0, "n_seeds"] == 2
+    assert w.loc[600.0, "n_seeds"] == 1
+    with pytest.raises(ValueError, match="seeds is empty"):
+        analysis.fig5_curves(tree, seeds=[])
 
 
 def test_fig6_curves(tree: Path) -> None:
@@ -252,6 +280,27 @@ def test_fig6_curves(tree: Path) -> None:
     assert c.loc[("rob0-pert0", 0.9), "std"] == pytest.approx(
         np.std([0.2, 0.1, 0.2], ddof=1)
     )
+
+
+def test_fig6_curves_seeds(tree: Path) -> None:
+    every = analysis.fig6_curves(tree).set_index(["variant", "sigma"])
+    first = analysis.fig6_curves(tree, seeds=[0]).set_index(["variant", "sigma"])
+    assert (first["n_seeds"] == 1).all()
+    assert first.loc[("rob0-pert0", 0.9), "mean"] == pytest.approx(0.2)  # seed 0's
+    assert every.loc[("rob0-pert0", 0.9), "n_seeds"] == 3
+
+
+def test_holm() -> None:
+    # m = 4, sorted 0.01, 0.02, 0.03, 0.5 -> 0.04, 0.06, 0.06 (kept monotone), 0.5.
+    adj = analysis.holm([0.03, 0.01, 0.5, 0.02])
+    assert adj == pytest.approx([0.06, 0.04, 0.5, 0.06])
+    assert analysis.holm([0.4, 0.9]) == pytest.approx([0.8, 0.9])
+    assert analysis.holm([0.6, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
+    nan = analysis.holm([0.01, math.nan, 0.04])  # NaN is not counted in m
+    assert nan[0] == pytest.approx(0.02) and math.isnan(nan[1])
+    assert nan[2] == pytest.approx(0.04)
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        analysis.holm([0.5, 1.5])
 
 
 def test_fig7_snapshots(tree: Path) -> None:
