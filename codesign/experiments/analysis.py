@@ -361,7 +361,7 @@ def _fig5_seed_dirs(
 def _fig5_units(root: Path, envs: Iterable[str] | None) -> pd.DataFrame:
     """Every Fig. 5 training unit, whether or not it has logged a success rate yet:
     columns ``env``, ``variant``, ``seed``, ``complete``."""
-    rows = [u[:3] + u[4:] for u in _fig5_seed_dirs(root, envs)]
+    rows = [(e, v, s, done) for e, v, s, _, done in _fig5_seed_dirs(root, envs)]
     return pd.DataFrame(rows, columns=["env", "variant", "seed", "complete"])
 
 
