@@ -1,9 +1,15 @@
 """The README's results figure, from the committed results.
 
-    .venv/bin/python scripts/readme_figures.py [--committed]
+    .venv/bin/python scripts/readme_figures.py [--committed | --curves]
 
 writes ``docs/table1_vs_paper.png``: Table I at the paper's five seeds, every cell's
 mean against the paper's (:func:`codesign.experiments.figures.plot_table1_vs_paper`).
+``--curves`` writes Fig. 5 and Fig. 6 instead: ``docs/fig5_fixed_trainer.png`` and
+``docs/fig6_fixed_trainer.png`` from ``results/normaliser`` (the four variants of every
+env at seeds 0-4 on the fixed trainer, the figures of record once complete, as
+pre-registered in 2026-12-25_fixed_trainer_claim_b_sigma0_scoop.md), and beside them
+``docs/fig5_committed.png`` and ``docs/fig6_committed.png`` from ``results``; it
+refuses while any fixed-trainer cell of the two kinds lacks one of the five seeds.
 
 By default the Table I of record: every cell from ``results/normaliser``, the runs on
 policies all made by the fixed trainer (pre-registration
@@ -65,6 +71,41 @@ def committed_table() -> pd.DataFrame:
     return out
 
 
+def curves_of_record() -> None:
+    """Fig. 5 and Fig. 6 on the fixed trainer, and the committed ones beside them."""
+    nrm = ROOT / "results" / "normaliser"
+    cov = analysis.coverage_summary(
+        analysis.coverage(nrm, envs=paper.PAPER_ENV_IDS, seeds=SEEDS)
+    )
+    cov = cov[cov["kind"].isin(["fig5", "fig6"])]
+    short = cov[cov["complete"] < len(SEEDS)]
+    if len(cov) != 2 * 16 or len(short):
+        cells = [
+            f"{k} {e} {c}"
+            for k, e, c in zip(short["kind"], short["env"], short["cell"], strict=True)
+        ]
+        raise SystemExit(
+            f"the fixed-trainer Fig. 5 and Fig. 6 are not complete: {len(cov)} of 32 "
+            f"cells; short of {len(SEEDS)} seeds: {', '.join(cells)}"
+        )
+    envs = list(paper.PAPER_ENV_IDS)
+    drawn = [
+        figures.plot_fig5(
+            analysis.fig5_curves(nrm, envs=envs, seeds=SEEDS, complete_only=True),
+            ROOT / "docs" / "fig5_fixed_trainer.png",
+        ),
+        figures.plot_fig6(
+            analysis.fig6_curves(nrm, envs=envs, seeds=SEEDS),
+            ROOT / "docs" / "fig6_fixed_trainer.png",
+        ),
+        figures.plot_fig5(ROOT / "results", ROOT / "docs" / "fig5_committed.png"),
+        figures.plot_fig6(ROOT / "results", ROOT / "docs" / "fig6_committed.png"),
+    ]
+    for out in drawn:
+        out.with_suffix(".pdf").unlink()  # the README shows the PNGs only
+        print(f"wrote {out}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -72,7 +113,15 @@ def main() -> None:
         action="store_true",
         help="the committed runs' Table I, not the one of record",
     )
+    parser.add_argument(
+        "--curves",
+        action="store_true",
+        help="Fig. 5 and Fig. 6 on the fixed trainer and on the committed policies",
+    )
     args = parser.parse_args()
+    if args.curves:
+        curves_of_record()
+        return
     table = committed_table() if args.committed else record_table()
     out = figures.plot_table1_vs_paper(table, ROOT / "docs" / "table1_vs_paper.png")
     out.with_suffix(".pdf").unlink()  # the README shows the PNG only
