@@ -108,12 +108,13 @@ def curves_of_record() -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument(
         "--committed",
         action="store_true",
         help="the committed runs' Table I, not the one of record",
     )
-    parser.add_argument(
+    which.add_argument(
         "--curves",
         action="store_true",
         help="Fig. 5 and Fig. 6 on the fixed trainer and on the committed policies",
