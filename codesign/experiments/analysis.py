@@ -2674,6 +2674,7 @@ def claim_b(
     envs: Iterable[str] | None = None,
     reference: str = "rob1-pert1",
     seeds: Iterable[int] | None = None,
+    other_seeds: Iterable[int] | None = None,
 ) -> pd.DataFrame:
     """Claim (b): the (w_rob > 0, σ_ε > 0) policies succeed more under disturbance.
 
@@ -2683,7 +2684,9 @@ def claim_b(
     (:data:`~codesign.experiments.paper.PAPER_TRAIN_SIGMA`; column ``sigma``). H1: the
     reference variant is greater (one-sided), against each other variant. ``root``
     is one results tree or several (:func:`fig6_points`); ``seeds`` keeps only those
-    seeds of every variant (default: all).
+    seeds of every variant (default: all), and ``other_seeds``, where given, those of
+    the other variants instead, so that a reference at ten seeds can be compared with
+    the others at five even where the others have more.
 
     Returns:
         One row per (env, other variant, aggregate): ``sigma`` (``nan`` for the sweep),
@@ -2692,8 +2695,15 @@ def claim_b(
     """
     pts = fig6_points(root, envs=envs)
     pts = pts.loc[pts["complete"].astype(bool)]
-    if seeds is not None:
-        pts = pts.loc[pts["seed"].isin(_seed_set(seeds))]
+    ref_seeds = None if seeds is None else _seed_set(seeds)
+    oth_seeds = ref_seeds if other_seeds is None else _seed_set(other_seeds)
+    is_ref = pts["variant"] == reference
+    keep = pd.Series(True, index=pts.index)
+    if ref_seeds is not None:
+        keep &= ~is_ref | pts["seed"].isin(ref_seeds)
+    if oth_seeds is not None:
+        keep &= is_ref | pts["seed"].isin(oth_seeds)
+    pts = pts.loc[keep]
     out = []
     for env, g in pts.groupby("env", sort=False):
         ref = g[g["variant"] == reference]

@@ -364,6 +364,19 @@ def test_claim_b_seeds_and_sweep_means(tree: Path) -> None:
     assert sweep["mean_ref"] == pytest.approx(np.mean([0.75, 0.8]))
     with pytest.raises(ValueError, match="seeds"):
         analysis.claim_b(tree, seeds=[])
+    # The reference at all three seeds, the others at seed 1 only.
+    uneven = analysis.claim_b(tree, other_seeds=[1])
+    assert (uneven["n_ref"] == 3).all() and (uneven["n_other"] == 1).all()
+    sweep = uneven[(uneven["aggregate"] == "sweep") & (uneven["other"] == "rob0-pert1")]
+    assert sweep["mean_ref"].iloc[0] == pytest.approx(np.mean([0.75, 0.7, 0.8]))
+    at_one = analysis.claim_b(tree, seeds=[1])
+    assert uneven["mean_other"].tolist() == pytest.approx(at_one["mean_other"].tolist())
+    # seeds= narrows the reference only once other_seeds= is given.
+    two_one = analysis.claim_b(tree, seeds=[0, 2], other_seeds=[1])
+    assert (two_one["n_ref"] == 2).all() and (two_one["n_other"] == 1).all()
+    assert two_one["mean_ref"].tolist() == pytest.approx(b["mean_ref"].tolist())
+    with pytest.raises(ValueError, match="seeds"):
+        analysis.claim_b(tree, other_seeds=[])
 
 
 def test_claim_c_direction_and_censoring(tree: Path) -> None:
